@@ -1,0 +1,1 @@
+"""The embedded default walk: a deterministic synthetic street, for machines with no data."""

@@ -1,0 +1,1 @@
+"""Navigation: the cue policy (pure) and the loop that joins capture, embed, match, speak."""

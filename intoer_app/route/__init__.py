@@ -1,0 +1,1 @@
+"""Route store: one SQLite file per recorded route."""

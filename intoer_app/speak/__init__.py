@@ -1,0 +1,1 @@
+"""Speak: cues, earcons, text to speech and the single audio arbiter."""
