@@ -18,6 +18,7 @@ class CueKind(str, Enum):
     CAMERA_BACK = "camera_back"
     WHERE_AM_I = "where_am_i"
     INFO = "info"
+    TICK = "tick"  # earcon only: "still confidently on route" (detailed verbosity)
 
 
 class Priority(int, Enum):

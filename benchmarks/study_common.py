@@ -1,0 +1,125 @@
+"""Shared pieces of the accuracy studies: data sets, feature loading, one evaluation run.
+
+Every study evaluates through ``intoer_app.evaluation.runner`` (the same path as
+``intoer eval``: route mean/std over the route, ``make_matcher``, one ``push`` per frame)
+and scores with ``intoer_app.evaluation.metrics``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = Path(os.environ.get("INTOER_DATASETS", REPO.parent / "shared" / "datasets"))
+GP = DATA / "gardens_point_walking"
+NL = DATA / "nordland_seqslam_64x32"
+NL_SEG = slice(202, 802)  # 600 frames of Nordland, past the dark start; keeps runs bounded
+
+# name -> (folder, slice of the sorted file list)
+SETS = {
+    "gp_day_left": (GP / "day_left", slice(None)),
+    "gp_day_right": (GP / "day_right", slice(None)),
+    "gp_night_right": (GP / "night_right", slice(None)),
+    "corridor_ref": (DATA / "corridor" / "ref", slice(None)),
+    "corridor_query": (DATA / "corridor" / "query", slice(None)),
+    "nl_summer": (NL / "summer", NL_SEG),
+    "nl_winter": (NL / "winter", NL_SEG),
+}
+
+# pair name -> (db set, query set, GT csv, GT slice fix-up)
+PAIRS = {
+    "gp_right_vs_left": ("gp_day_left", "gp_day_right", GP / "gt_aligned_pm2.csv"),
+    "gp_night_vs_day": ("gp_day_right", "gp_night_right", GP / "gt_aligned_pm2.csv"),
+    "gp_night_vs_left": ("gp_day_left", "gp_night_right", GP / "gt_aligned_pm2.csv"),
+    "corridor": ("corridor_ref", "corridor_query", DATA / "corridor" / "gt_query_ref.csv"),
+    "nordland_600": ("nl_summer", "nl_winter", NL / "gt_winter_summer.csv"),
+}
+
+
+def feature_dir() -> Path:
+    env = os.environ.get("INTOER_CACHE_DIR")
+    base = Path(env).parent if env else Path.home() / ".cache" / "intoer"
+    return base / "study_features"
+
+
+def ensure_features(names, full: str = "7,10") -> None:
+    """Extract missing fp32 features with the build Python (torch lives only there)."""
+    missing = [n for n in names if not (feature_dir() / f"{n}.npz").is_file()]
+    if not missing:
+        return
+    py = os.environ.get("INTOER_BUILD_PYTHON", "/tmp/buildvenv/bin/python")
+    cmd = ["nice", py, str(REPO / "benchmarks" / "study_features.py"), "--full", full,
+           "--out", str(feature_dir())]
+    for n in missing:
+        cmd += ["--set", n]
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    subprocess.run(cmd, check=True, env=env)
+
+
+def load_features(name: str) -> dict[str, np.ndarray]:
+    with np.load(feature_dir() / f"{name}.npz") as z:
+        return {k: z[k] for k in z.files}
+
+
+def select(feats: dict[str, np.ndarray], blocks: tuple[int, ...], dim: int = 8192) -> np.ndarray:
+    """``dim`` values drawn uniformly from the concatenated outputs of ``blocks``.
+
+    Each block's pool is a prefix of a fixed random permutation, so taking a share of each
+    pool proportional to the block's size gives a uniform random subset of the
+    concatenation (shares rounded; the last block takes the remainder).
+    """
+    sizes = np.array([int(feats["sizes"][b]) for b in blocks], dtype=np.float64)
+    share = np.floor(dim * sizes / sizes.sum()).astype(int)
+    share[-1] = dim - share[:-1].sum()
+    parts = []
+    for b, n in zip(blocks, share):
+        pool = feats[f"pool_{b}"]
+        if n > pool.shape[1]:
+            raise ValueError(f"block {b}: pool holds {pool.shape[1]} values, need {n}")
+        parts.append(pool[:, :n])
+    return np.concatenate(parts, axis=1).astype(np.float32)
+
+
+def gt_for(pair: str):
+    from intoer_app.evaluation.metrics import GroundTruth, load_gt
+
+    db, q, csv = PAIRS[pair]
+    gt = load_gt(csv)
+    sl_db, sl_q = SETS[db][1], SETS[q][1]
+    if sl_db == slice(None) and sl_q == slice(None):
+        return gt
+    # a contiguous segment of both traverses: keep its queries and renumber the db
+    qi = np.arange(len(gt))[sl_q]
+    sub = GroundTruth(gt.lo[qi], gt.hi[qi])
+    n_db = int(max(gt.hi.max(), len(gt) - 1)) + 1
+    return sub.restrict(np.arange(n_db)[sl_db])
+
+
+def run(kind: str, db: np.ndarray, q: np.ndarray, gt, params=None, drop=None) -> dict:
+    """One evaluation through the app's runner; returns the metrics dict plus timing."""
+    from intoer_app.evaluation.runner import run_descriptors
+    from intoer_app.match.params import FlowParams
+
+    res = run_descriptors(kind, db, q, params if params is not None else FlowParams(), drop=drop)
+    m = res.metrics(gt)
+    m["ms_per_query"] = res.ms_per_query
+    return m
+
+
+def write_json(path: Path, obj) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(obj, indent=1, default=lambda o: o.item() if hasattr(o, "item") else str(o)) + "\n")
+
+
+def fmt(v, nd: int = 3) -> str:
+    return "–" if v is None else (f"{v:.{nd}f}" if isinstance(v, float) else str(v))
+
+
+if __name__ == "__main__":
+    sys.exit("library module; run a benchmarks/study_*.py script")

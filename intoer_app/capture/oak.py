@@ -1,0 +1,126 @@
+"""Luxonis OAK-D family through the DepthAI v3 API.
+
+Pipeline: ``Camera`` node on CAM_A -> ``requestOutput((w, h), BGR888i, fps)`` -> host
+queue of size 1 (only the newest frame matters for navigation). With ``depth=True`` a
+``StereoDepth`` node built on the two mono cameras is aligned to CAM_A and scaled to
+the colour size, so ``Frame.depth`` pixels correspond to ``Frame.image`` pixels.
+
+The SDK module is injectable (``dai_module=``) so the link-loss handling is tested
+against a fake of the calls used here; on the device it is ``import depthai``.
+"""
+
+from __future__ import annotations
+
+import logging
+from datetime import timedelta
+from typing import Any
+
+from intoer_app.capture.frame import Frame
+from intoer_app.capture.reconnect import Backoff, LinkLost, LiveCamera
+
+log = logging.getLogger(__name__)
+
+# Text of the RuntimeErrors depthai raises when the USB link dies mid-stream.
+LINK_ERROR_MARKERS = ("X_LINK", "XLINK", "Communication exception", "disconnected",
+                      "Device already closed", "Couldn't read data from stream",
+                      "Couldn't write data", "Device was disconnected")
+
+
+def import_depthai() -> Any:
+    try:
+        import depthai  # noqa: PLC0415 - heavy native module, only for the live camera
+    except ImportError as exc:
+        from intoer_app.errors import CaptureError
+        raise CaptureError(f"oak: depthai is not installed ({exc}); pip install depthai") from None
+    return depthai
+
+
+class OakCamera(LiveCamera):
+    """An OAK-D (any RVC2/RVC4 model) as a ``Camera``; ``device_id`` picks one of several."""
+
+    def __init__(self, device_id: str | None = None, *, width: int = 640, height: int = 480,
+                 fps: float = 10.0, depth: bool = False, read_timeout_s: float = 3.0,
+                 backoff: Backoff | None = None, on_event=None, dai_module: Any = None) -> None:
+        super().__init__(backoff=backoff, on_event=on_event)
+        self.device_id = device_id or None
+        self.width, self.height, self.fps = width, height, fps
+        self.want_depth = depth
+        self.read_timeout_s = read_timeout_s
+        self.name = f"oak:{self.device_id}" if self.device_id else "oak"
+        self._dai = dai_module
+        self._device = None
+        self._pipeline = None
+        self._rgb_q = None
+        self._depth_q = None
+        self._last_depth = None  # (timestamp_s, array)
+
+    def _connect(self) -> None:
+        dai = self._dai = self._dai or import_depthai()
+        if self.device_id:
+            self._device = dai.Device(dai.DeviceInfo(self.device_id))
+            pipeline = dai.Pipeline(self._device)
+        else:
+            pipeline = dai.Pipeline()
+        self._pipeline = pipeline
+        cam = pipeline.create(dai.node.Camera).build(dai.CameraBoardSocket.CAM_A)
+        out = cam.requestOutput((self.width, self.height), type=dai.ImgFrame.Type.BGR888i,
+                                fps=self.fps)
+        self._rgb_q = out.createOutputQueue(maxSize=1, blocking=False)
+        self._depth_q = None
+        if self.want_depth:
+            stereo = pipeline.create(dai.node.StereoDepth).build(
+                autoCreateCameras=True, presetMode=dai.node.StereoDepth.PresetMode.DEFAULT,
+                fps=self.fps)
+            stereo.setDepthAlign(dai.CameraBoardSocket.CAM_A)
+            stereo.setOutputSize(self.width, self.height)
+            self._depth_q = stereo.depth.createOutputQueue(maxSize=1, blocking=False)
+        pipeline.start()
+        self._last_depth = None
+        log.info("%s: streaming %dx%d @ %.1f fps%s", self.name, self.width, self.height,
+                 self.fps, " + aligned depth" if self.want_depth else "")
+
+    def _grab(self) -> Frame | None:
+        msg = self._rgb_q.get(timedelta(seconds=self.read_timeout_s))
+        if msg is None:  # get(timeout) returns None on timeout: the device stalled
+            raise LinkLost(f"{self.name}: no frame within {self.read_timeout_s:.1f} s")
+        ts = msg.getTimestamp().total_seconds()
+        frame = Frame(seq=0, timestamp=ts, image=msg.getCvFrame(), source=self.name,
+                      extra={"device_seq": int(msg.getSequenceNum())})
+        if self._depth_q is not None:
+            dmsg = self._depth_q.tryGet()
+            if dmsg is not None:
+                self._last_depth = (dmsg.getTimestamp().total_seconds(), dmsg.getFrame())
+            # Depth and colour are not hardware-synchronised; attach only a close one.
+            if self._last_depth is not None and abs(self._last_depth[0] - ts) <= 1.5 / self.fps:
+                frame.depth = self._last_depth[1]
+        return frame
+
+    def _disconnect(self) -> None:
+        pipeline, device = self._pipeline, self._device
+        self._pipeline = self._device = self._rgb_q = self._depth_q = None
+        if pipeline is not None:
+            pipeline.stop()
+        if device is not None:
+            device.close()
+
+    def _is_link_error(self, exc: BaseException) -> bool:
+        if isinstance(exc, LinkLost):
+            return True
+        xlink = getattr(self._dai, "XLinkError", None)
+        if isinstance(xlink, type) and isinstance(exc, xlink):
+            return True
+        return isinstance(exc, RuntimeError) and any(m.lower() in str(exc).lower()
+                                                      for m in LINK_ERROR_MARKERS)
+
+
+def list_oak_devices(dai_module: Any = None) -> list[dict[str, str]]:
+    """Connected OAK devices as plain dicts (id, name, state); [] when depthai is absent."""
+    try:
+        dai = dai_module or import_depthai()
+    except Exception:  # noqa: BLE001
+        return []
+    found = []
+    for info in dai.Device.getAllAvailableDevices():
+        found.append({"id": str(info.getDeviceId()), "name": str(info.name),
+                      "state": str(getattr(info.state, "name", info.state))})
+    return found

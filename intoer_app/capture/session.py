@@ -1,0 +1,339 @@
+"""Session folders: everything a live walk saw and said, so it can be replayed exactly.
+
+Layout::
+
+    manifest.json   schema, kind (record|navigate), camera, route file, model sha, settings
+    frames/000000.jpg ...           (+ 000000_depth.png when the camera gave depth)
+    frames.csv      seq,timestamp,file,depth_file,lat,lon,quality,sats,hdop,age_s
+    events.csv      time,frame,kind,value    (buttons, camera/gnss lost/back, nav start/finish)
+    cues.csv        time,frame,kind,text,priority                       (navigate)
+    positions.csv   frame,route_index,confidence                        (navigate)
+
+``events.csv``'s ``frame`` is the seq of the last frame localized before the event was
+applied (-1: before any), which is where a replay injects it again. Floats are written
+with ``repr`` so they read back bit-identical. Rows are line-buffered (on disk at once)
+and fsync'ed at least once a second. A full disk stops further writes with ONE log line;
+the walk goes on and what was written stays intact.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import errno
+import json
+import logging
+import os
+import threading
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, TextIO
+
+import cv2
+import numpy as np
+
+from intoer_app.capture.frame import Frame, GnssFix
+from intoer_app.errors import CaptureError
+
+log = logging.getLogger(__name__)
+
+SCHEMA_VERSION = 1
+FRAMES_HEADER = ["seq", "timestamp", "file", "depth_file", "lat", "lon", "quality", "sats",
+                 "hdop", "age_s"]
+EVENTS_HEADER = ["time", "frame", "kind", "value"]
+CUES_HEADER = ["time", "frame", "kind", "text", "priority"]
+POSITIONS_HEADER = ["frame", "route_index", "confidence"]
+
+
+def _f(x: float | None) -> str:
+    return "" if x is None else repr(float(x))
+
+
+class SessionWriter:
+    """Write-through recorder of one session; use as a context manager or call close().
+
+    ``write_frame`` returns the frame as a replay will decode it (JPEG round trip), so a
+    live run that feeds that frame to the navigation core sees exactly the pixels the
+    replay will see, and the replay reproduces its cues.
+    """
+
+    def __init__(self, folder: Path, *, kind: str = "navigate", camera: str = "",
+                 route_file: str | None = None, model_sha256: str | None = None,
+                 settings: dict[str, Any] | None = None, jpeg_quality: int = 90,
+                 fsync_every_s: float = 1.0) -> None:
+        if kind not in ("record", "navigate"):
+            raise ValueError(f"session kind must be record or navigate, not {kind!r}")
+        self.folder = Path(folder)
+        if self.folder.exists() and any(self.folder.iterdir()):
+            raise CaptureError(f"{self.folder}: session folder exists and is not empty")
+        self.jpeg_quality = int(jpeg_quality)
+        self.fsync_every_s = fsync_every_s
+        self.frames_saved = 0
+        self.frames_not_saved = 0
+        self.disk_full = False
+        self._frames_enabled = True
+        self._failed_files: set[str] = set()
+        self._said_failed = False
+        self._lock = threading.Lock()  # rows come from the embed and the match thread
+        self._last_sync = time.monotonic()
+        try:
+            (self.folder / "frames").mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise CaptureError(f"{self.folder}: cannot create session folder ({exc})") from None
+        self.manifest: dict[str, Any] = {
+            "schema_version": SCHEMA_VERSION, "kind": kind, "camera": camera,
+            "route_file": route_file, "model_manifest_sha256": model_sha256,
+            "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "settings": _jsonable(settings or {}),
+        }
+        self._write_manifest()
+        self._files: dict[str, tuple[TextIO, Any]] = {}
+        self._open_csv("frames.csv", FRAMES_HEADER)
+        self._open_csv("events.csv", EVENTS_HEADER)
+        if kind == "navigate":
+            self._open_csv("cues.csv", CUES_HEADER)
+            self._open_csv("positions.csv", POSITIONS_HEADER)
+
+    # --- rows -----------------------------------------------------------------------
+    def write_frame(self, frame: Frame) -> Frame:
+        ok, buf = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
+        if not ok:
+            raise CaptureError(f"{self.folder}: cannot JPEG-encode frame {frame.seq}")
+        replayed = dataclasses.replace(frame, image=cv2.imdecode(buf, cv2.IMREAD_COLOR))
+        name = f"{frame.seq:06d}.jpg"
+        depth_name = f"{frame.seq:06d}_depth.png" if frame.depth is not None else ""
+        saved = self._write_bytes(self.folder / "frames" / name, buf.tobytes())
+        if saved and depth_name:
+            ok, dbuf = cv2.imencode(".png", frame.depth.astype(np.uint16))
+            if not ok or not self._write_bytes(self.folder / "frames" / depth_name, dbuf.tobytes()):
+                depth_name = ""
+        if not saved:
+            self.frames_not_saved += 1
+            name = depth_name = ""
+        else:
+            self.frames_saved += 1
+        g: GnssFix | None = frame.gnss
+        self._row("frames.csv", [frame.seq, _f(frame.timestamp), name, depth_name,
+                                 _f(g.lat) if g else "", _f(g.lon) if g else "",
+                                 g.quality if g else "", g.satellites if g else "",
+                                 _f(g.hdop) if g else "", _f(g.age_s) if g else ""])
+        return replayed
+
+    def event(self, t: float, kind: str, value: str = "", frame: int = -1) -> None:
+        self._row("events.csv", [_f(t), frame, kind, value])
+
+    def cue(self, cue) -> None:
+        self._row("cues.csv", cue_row(cue))
+
+    def position(self, seq: int, match) -> None:
+        self._row("positions.csv", position_row(seq, match))
+
+    def close(self, summary: dict[str, Any] | None = None) -> None:
+        with self._lock:
+            self._close_locked(summary)
+
+    def _close_locked(self, summary: dict[str, Any] | None) -> None:
+        for name, (fh, _) in list(self._files.items()):
+            try:
+                fh.flush()
+                os.fsync(fh.fileno())
+                fh.close()
+            except OSError as exc:
+                self._failed(name, exc)
+                try:
+                    fh.close()
+                except OSError:
+                    pass
+        self._files.clear()
+        self.manifest.update({
+            "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "frames_saved": self.frames_saved, "frames_not_saved": self.frames_not_saved,
+            "disk_full": self.disk_full, **_jsonable(summary or {})})
+        try:
+            self._write_manifest()
+        except OSError as exc:
+            self._failed("manifest.json", exc)
+
+    def __enter__(self) -> "SessionWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # --- internals ------------------------------------------------------------------
+    def _open_csv(self, name: str, header: list[str]) -> None:
+        fh = (self.folder / name).open("w", newline="", encoding="utf-8", buffering=1)
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(header)
+        self._files[name] = (fh, writer)
+
+    def _row(self, name: str, row: list) -> None:
+        with self._lock:
+            self._row_locked(name, row)
+
+    def _row_locked(self, name: str, row: list) -> None:
+        if name in self._failed_files or name not in self._files:
+            return
+        fh, writer = self._files[name]
+        try:
+            writer.writerow(row)
+            now = time.monotonic()
+            if now - self._last_sync >= self.fsync_every_s:
+                self._last_sync = now
+                for f, _ in self._files.values():
+                    f.flush()
+                    os.fsync(f.fileno())
+        except OSError as exc:
+            self._failed(name, exc)
+
+    def _write_bytes(self, path: Path, data: bytes) -> bool:
+        if not self._frames_enabled:
+            return False
+        try:
+            with path.open("wb") as fh:
+                fh.write(data)
+            return True
+        except OSError as exc:
+            self._frames_enabled = False
+            try:
+                if path.is_file() and not path.is_symlink():
+                    path.unlink()  # a truncated JPEG would fail the replay later
+            except OSError:
+                pass
+            self._failed(str(path.name), exc)
+            return False
+
+    def _failed(self, what: str, exc: OSError) -> None:
+        self._failed_files.add(what)
+        first = not self._said_failed
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            self.disk_full = True
+        if first:
+            self._said_failed = True
+            reason = "disk full" if self.disk_full else f"write error ({exc.strerror})"
+            log.error("session %s: %s; no more frames will be saved, navigation continues "
+                      "(%d frames saved so far)", self.folder, reason, self.frames_saved)
+
+    def _write_manifest(self) -> None:
+        tmp = self.folder / "manifest.json.tmp"
+        tmp.write_text(json.dumps(self.manifest, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+        os.replace(tmp, self.folder / "manifest.json")
+
+
+def _jsonable(value: Any) -> Any:
+    """Settings dataclasses/paths -> JSON types (the manifest must always serialise)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return _jsonable(dataclasses.asdict(value))
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return str(value)
+
+
+# --- reading ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SessionEvent:
+    time: float
+    frame: int
+    kind: str
+    value: str = ""
+
+
+@dataclass(frozen=True)
+class FrameRow:
+    seq: int
+    timestamp: float
+    file: str
+    depth_file: str
+    gnss: GnssFix | None
+
+
+@dataclass
+class SessionData:
+    folder: Path
+    manifest: dict[str, Any]
+    frames: list[FrameRow]
+    events: list[SessionEvent]
+    cues: list[dict[str, str]]
+    positions: list[tuple[int, int | None, float | None]]
+
+
+def load_session(folder: Path) -> SessionData:
+    """Parse a session folder; a missing or malformed file is a one-line CaptureError."""
+    folder = Path(folder)
+    mpath = folder / "manifest.json"
+    try:
+        manifest = json.loads(mpath.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise CaptureError(f"{folder}: not a session folder (no manifest.json)") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise CaptureError(f"{mpath}: invalid JSON ({exc})") from None
+    if manifest.get("schema_version") != SCHEMA_VERSION:
+        raise CaptureError(f"{mpath}: session schema {manifest.get('schema_version')!r} "
+                           f"is not supported (expected {SCHEMA_VERSION})")
+    frames = [_frame_row(r, folder) for r in _csv_rows(folder / "frames.csv", FRAMES_HEADER)]
+    events = [SessionEvent(float(r["time"]), int(r["frame"]), r["kind"], r["value"])
+              for r in _csv_rows(folder / "events.csv", EVENTS_HEADER, required=False)]
+    cues = _csv_rows(folder / "cues.csv", CUES_HEADER, required=False)
+    positions = [(int(r["frame"]), int(r["route_index"]) if r["route_index"] else None,
+                  float(r["confidence"]) if r["confidence"] else None)
+                 for r in _csv_rows(folder / "positions.csv", POSITIONS_HEADER, required=False)]
+    return SessionData(folder, manifest, frames, events, cues, positions)
+
+
+def _csv_rows(path: Path, header: list[str], required: bool = True) -> list[dict[str, str]]:
+    if not path.exists():
+        if required:
+            raise CaptureError(f"{path}: missing from session")
+        return []
+    with path.open(newline="", encoding="utf-8") as fh:
+        reader = csv.DictReader(fh)
+        if reader.fieldnames != header:
+            raise CaptureError(f"{path}: unexpected columns {reader.fieldnames} (want {header})")
+        # A walk cut off by power loss may end in a half-written row: keep whole rows only.
+        return [r for r in reader if None not in r.values() and None not in r]
+
+
+def _frame_row(r: dict[str, str], folder: Path) -> FrameRow:
+    try:
+        gnss = None
+        if r["lat"]:
+            gnss = GnssFix(float(r["lat"]), float(r["lon"]), int(r["quality"]), int(r["sats"]),
+                           float(r["hdop"]) if r["hdop"] else None, float(r["age_s"] or 0.0))
+        return FrameRow(int(r["seq"]), float(r["timestamp"]), r["file"], r["depth_file"], gnss)
+    except ValueError as exc:
+        raise CaptureError(f"{folder / 'frames.csv'}: bad row {r} ({exc})") from None
+
+
+def cue_row(cue) -> list[str]:
+    """A cue as the strings cues.csv holds (what a replay compares against)."""
+    kind = getattr(cue.kind, "value", cue.kind)
+    return [_f(cue.time), str(cue.frame), str(kind), cue.text, str(int(cue.priority))]
+
+
+def position_row(seq: int, match) -> list[str]:
+    if match is None:
+        return [str(seq), "", ""]
+    return [str(seq), "" if match.route_index is None else str(match.route_index),
+            _f(match.confidence)]
+
+
+def write_csv(path: Path, header: list[str], rows: list[list[str]]) -> None:
+    with Path(path).open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(header)
+        writer.writerows(rows)
+
+
+def read_csv_rows(path: Path) -> list[list[str]]:
+    """Raw string rows (header dropped) for exact comparison; [] when absent."""
+    if not Path(path).exists():
+        return []
+    with Path(path).open(newline="", encoding="utf-8") as fh:
+        return list(csv.reader(fh))[1:]

@@ -1,0 +1,194 @@
+"""The data association graph of seed 002 (Sec. 3.2, Fig. 12) and its min-cost flow.
+
+Graph: for every query row i and route frame j there is a matching node m(i, j) and a
+hidden node h(i, j). Arcs go from (i, j) to (i+1, j+s) for 0 <= s <= k (j+s < N); each
+arc is the four edges m->m, m->h, h->m, h->h. The cost of an edge is the cost of the node
+it points to: the descriptor cost ``match_cost[i, j]`` into a matching node, the hidden
+cost ``c`` into a hidden node. Capacities: f+1 on hidden->hidden edges, 1 elsewhere. The
+source feeds every node of the first row, every node of the last row drains to the sink,
+and the source supplies f units. OR-Tools' ``SimpleMinCostFlow`` solves it.
+
+Two deliberate details:
+- The paper gives source edges cost 0 but also says edges *into* a matching node cost the
+  descriptor distance. Source edges point into first-row nodes, so they carry the node's
+  cost here; with cost 0 the first row would be matched for free.
+- A matching node whose cost is >= the hidden cost at the same (i, j) has exactly the same
+  arcs as that hidden node but costs more, so no optimum needs it: it is left out (ties go
+  to "off route"). This keeps the graph small (most pairs are not matches) without
+  changing the optimal cost. The hidden grid is kept whole: it carries the walk's
+  continuity through off-route stretches.
+
+OR-Tools needs integer costs: costs are multiplied by ``scale`` and rounded, then each row
+is shifted by a constant so nothing is negative; every source-to-sink path crosses each
+row once, so the shift adds the same amount to every path and the optimum is unchanged.
+
+For f == 1 the min-cost flow is a shortest path in a DAG; ``solve_dp`` computes that same
+optimum by dynamic programming (used for speed, for confidence margins, and as a check).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from ortools.graph.python import min_cost_flow
+
+from intoer_app.errors import IntoerError
+
+
+class FlowError(IntoerError):
+    """The min-cost flow solver did not find an optimal flow."""
+
+
+@dataclass(frozen=True)
+class FlowPath:
+    """Optimal path: per row the route column and whether it went through the matching
+    node. ``cost`` is the total integer cost (scaled, before the per-row shift)."""
+
+    columns: np.ndarray  # (T,) int
+    matched: np.ndarray  # (T,) bool
+    cost: int
+
+    def rows(self) -> list[tuple[int, bool]]:
+        return [(int(j), bool(m)) for j, m in zip(self.columns, self.matched)]
+
+
+def integer_costs(
+    match_cost: np.ndarray, hidden_cost: float | np.ndarray, scale: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Scaled, rounded costs (int64) for matching and hidden nodes, both (T, N)."""
+    m = np.rint(np.asarray(match_cost, np.float64) * scale).astype(np.int64)
+    h = np.rint(np.broadcast_to(np.asarray(hidden_cost, np.float64), m.shape) * scale).astype(np.int64)
+    return m, np.ascontiguousarray(h)
+
+
+def _node_ids(t: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    base = 2 + 2 * np.arange(t * n, dtype=np.int64).reshape(t, n)
+    return base, base + 1  # matching, hidden; 0 = source, 1 = sink
+
+
+def solve_ortools(
+    match_cost: np.ndarray,
+    hidden_cost: float | np.ndarray,
+    k_plus_1: int = 4,
+    f: int = 1,
+    scale: int = 1000,
+) -> FlowPath:
+    """Build the graph (vectorized) and solve it with OR-Tools; see the module doc."""
+    mi, hi = integer_costs(match_cost, hidden_cost, scale)
+    t, n = mi.shape
+    if t == 0 or n == 0:
+        raise FlowError("flow graph: empty cost matrix")
+    shift = np.minimum(mi.min(axis=1), hi.min(axis=1))[:, None]
+    mc, hc = mi - shift, hi - shift
+    keep = mi < hi
+    mid, hid = _node_ids(t, n)
+    tails, heads, caps, costs = [], [], [], []
+
+    def add(tl: np.ndarray, hd: np.ndarray, cap: int, cost: np.ndarray) -> None:
+        if tl.size:
+            tails.append(tl)
+            heads.append(hd)
+            caps.append(np.full(tl.size, cap, np.int64))
+            costs.append(cost)
+
+    add(np.zeros(n, np.int64), hid[0], 1, hc[0])
+    k0 = np.flatnonzero(keep[0])
+    add(np.zeros(k0.size, np.int64), mid[0, k0], 1, mc[0, k0])
+    for s in range(min(k_plus_1, n)):
+        a, b = slice(0, n - s), slice(s, n)  # column j -> j + s
+        src_h, dst_h = hid[:-1, a], hid[1:, b]
+        add(src_h.ravel(), dst_h.ravel(), f + 1, hc[1:, b].ravel())
+        km_src, km_dst = keep[:-1, a], keep[1:, b]
+        sel = km_dst.ravel()
+        add(src_h.ravel()[sel], mid[1:, b].ravel()[sel], 1, mc[1:, b].ravel()[sel])
+        sel = km_src.ravel()
+        add(mid[:-1, a].ravel()[sel], dst_h.ravel()[sel], 1, hc[1:, b].ravel()[sel])
+        sel = (km_src & km_dst).ravel()
+        add(mid[:-1, a].ravel()[sel], mid[1:, b].ravel()[sel], 1, mc[1:, b].ravel()[sel])
+    add(hid[-1], np.ones(n, np.int64), 1, np.zeros(n, np.int64))
+    kl = np.flatnonzero(keep[-1])
+    add(mid[-1, kl], np.ones(kl.size, np.int64), 1, np.zeros(kl.size, np.int64))
+
+    tail, head = np.concatenate(tails), np.concatenate(heads)
+    solver = min_cost_flow.SimpleMinCostFlow()
+    arcs = solver.add_arcs_with_capacity_and_unit_cost(tail, head, np.concatenate(caps), np.concatenate(costs))
+    solver.set_node_supply(0, f)
+    solver.set_node_supply(1, -f)
+    status = solver.solve()
+    if status != solver.OPTIMAL:
+        raise FlowError(f"flow graph ({t}x{n}): OR-Tools status {status}")
+    flows = solver.flows(arcs)
+    used = (flows > 0) & (head >= 2)
+    node = head[used] - 2
+    rows, cols, hidden = node // 2 // n, node // 2 % n, node % 2 == 1
+    # For f > 1 several units cross a row: report per row the cheapest node carrying flow.
+    node_cost = np.where(hidden, hi[rows, cols], mi[rows, cols])
+    order = np.lexsort((node_cost, rows))
+    first = np.ones(order.size, bool)
+    first[1:] = rows[order][1:] != rows[order][:-1]
+    pick = order[first]
+    if pick.size != t:
+        raise FlowError(f"flow graph ({t}x{n}): solution does not cross every row")
+    columns, matched = cols[pick], ~hidden[pick]
+    total = int(np.where(matched, mi[np.arange(t), columns], hi[np.arange(t), columns]).sum())
+    if f > 1:
+        total = int(solver.optimal_cost() + f * int(shift.sum()))
+    return FlowPath(columns=columns.astype(np.int64), matched=matched, cost=total)
+
+
+@dataclass(frozen=True)
+class DPResult:
+    """Shortest-path tables: ``best_m``/``best_h`` [i, j] = cheapest cost of a path from
+    the first row that ends in that node (integer, unshifted); ``path`` the optimum."""
+
+    best_m: np.ndarray
+    best_h: np.ndarray
+    path: FlowPath
+
+
+def _left_window_min(b: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """For each j: min over b[j-s], 0 <= s < width, j-s >= 0, and the argmin column."""
+    big = np.iinfo(np.int64).max // 4
+    n = b.size
+    best = b.copy()
+    arg = np.arange(n)
+    for s in range(1, min(width, n)):
+        cand = np.full(n, big, np.int64)
+        cand[s:] = b[:-s]
+        better = cand < best
+        best = np.where(better, cand, best)
+        arg = np.where(better, np.arange(n) - s, arg)
+    return best, arg
+
+
+def solve_dp(
+    match_cost: np.ndarray, hidden_cost: float | np.ndarray, k_plus_1: int = 4, scale: int = 1000
+) -> DPResult:
+    """The f = 1 optimum of the same graph (same integer costs, same pruning rule)."""
+    mi, hi = integer_costs(match_cost, hidden_cost, scale)
+    t, n = mi.shape
+    if t == 0 or n == 0:
+        raise FlowError("flow graph: empty cost matrix")
+    big = np.iinfo(np.int64).max // 4
+    mi_eff = np.where(mi < hi, mi, big)
+    best_m = np.empty((t, n), np.int64)
+    best_h = np.empty((t, n), np.int64)
+    back = np.empty((t, n), np.int64)
+    best_m[0], best_h[0] = mi_eff[0], hi[0]
+    for i in range(1, t):
+        prev = np.minimum(best_m[i - 1], best_h[i - 1])
+        pmin, parg = _left_window_min(prev, k_plus_1)
+        best_m[i] = np.minimum(mi_eff[i] + pmin, big)
+        best_h[i] = hi[i] + pmin
+        back[i] = parg
+    last = np.minimum(best_m[-1], best_h[-1])
+    j = int(np.argmin(last))
+    cols = np.empty(t, np.int64)
+    matched = np.empty(t, bool)
+    for i in range(t - 1, -1, -1):
+        cols[i] = j
+        matched[i] = best_m[i, j] < best_h[i, j]
+        if i:
+            j = int(back[i, j])
+    return DPResult(best_m, best_h, FlowPath(cols, matched, int(last.min())))

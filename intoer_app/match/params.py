@@ -1,0 +1,73 @@
+"""Tunable parameters of the matchers, with the defaults the app ships.
+
+The defaults were chosen once on public data (see ``benchmarks/match_accuracy.py``) and
+are used unchanged on every route: a user walking a new route has no ground truth to
+tune anything with, which is why the hidden cost defaults to ``"auto"``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Literal
+
+from intoer_app.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class FlowParams:
+    """Parameters of the data association graph (seed 002 Sec. 3.2 / 4.6) and its use.
+
+    Costs live in "row-normalized distance" units (see ``match/similarity.py``): for each
+    query frame, ``d = 1 - cos`` against every route frame, then the row's own spread is
+    taken out, ``(d - median_row) / scale_row``, so a typical non-matching route frame
+    costs about 0 and a clear match is several units negative. The whole row is shifted
+    by a constant before it goes into the graph so every cost is non-negative; that shift
+    changes every path by the same amount and so never changes the optimum.
+
+    ``c``: cost of entering a hidden (off-route) node, in the same units, or ``"auto"``
+        to derive it from the route itself (``match/hidden_cost.py``).
+    ``k_plus_1``: children per node, i.e. the route may advance 0..k frames per query frame.
+    ``f``: units of flow (the paper uses 1; 1 gives a single path).
+    ``window``: query frames in the online sliding window.
+    ``prior_frames``: weight, in pseudo-frames, of the route's own statistics used as the
+        prior of the query's running mean/std until the walk has given real frames.
+    ``ratio``: ratio-test threshold of the single-frame matcher (best/second-best distance
+        in ``1 - cos`` units, accepted when below it).
+    ``min_confidence``: the online matcher answers "off route" for a matched frame whose
+        confidence is below this (a wrong confident cue is worse than silence).
+    ``scale``: integer scaling of costs for OR-Tools (costs are rounded to 1/scale).
+    ``solver``: ``"ortools"`` (the paper's min-cost flow) or ``"dp"`` (the exact same
+        optimum computed as a shortest path over the DAG, valid for ``f == 1``).
+    """
+
+    c: float | Literal["auto"] = "auto"
+    k_plus_1: int = 4
+    f: int = 1
+    window: int = 10
+    prior_frames: float = 10.0
+    ratio: float = 0.9
+    min_confidence: float = 0.0
+    scale: int = 1000
+    solver: Literal["ortools", "dp"] = "ortools"
+
+    def __post_init__(self) -> None:
+        if self.k_plus_1 < 1:
+            raise ConfigError(f"match params: k_plus_1 must be >= 1, got {self.k_plus_1}")
+        if self.f < 1:
+            raise ConfigError(f"match params: f must be >= 1, got {self.f}")
+        if self.window < 1:
+            raise ConfigError(f"match params: window must be >= 1, got {self.window}")
+        if self.prior_frames < 0:
+            raise ConfigError(f"match params: prior_frames must be >= 0, got {self.prior_frames}")
+        if self.c != "auto" and not isinstance(self.c, (int, float)):
+            raise ConfigError(f"match params: c must be a number or 'auto', got {self.c!r}")
+        if self.solver not in ("ortools", "dp"):
+            raise ConfigError(f"match params: solver must be 'ortools' or 'dp', got {self.solver!r}")
+        if self.solver == "dp" and self.f != 1:
+            raise ConfigError("match params: solver 'dp' needs f == 1")
+        if self.scale < 1:
+            raise ConfigError(f"match params: scale must be >= 1, got {self.scale}")
+
+    def with_(self, **changes: object) -> "FlowParams":
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)  # type: ignore[arg-type]

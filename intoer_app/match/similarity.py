@@ -1,0 +1,137 @@
+"""Per-traverse standardization (seed 004 Eq. 5) and the distances the graph is built from.
+
+Why standardize: raw ConvNet activations share a large common component (every image
+"looks like an image"), so plain cosine similarities crowd together near 1. Subtracting
+each traverse's own mean and dividing by its own std removes that common part, and
+doing it separately per traverse also removes most of a global day/night or summer/winter
+shift (seed 004 Sec. 3.3).
+
+Route side: the route is known in advance, so its mean/std over the whole route are
+stored in the route file and used as is.
+
+Query side: a live walk cannot know its future, so the query mean/std are running
+statistics (Welford) over the frames seen *before* the current one. At the start of a
+walk there are too few frames to estimate 8192 variances, so the running estimate is
+blended with a prior: the route's own mean/std counted as ``prior_frames`` pseudo-frames.
+After n real frames the prior has weight n0 / (n0 + n), so it fades out on its own; with
+the default n0 = 10 it weighs a half after 10 frames and a tenth after 90. The route's
+statistics are the best guess before the walk says anything (same place, same camera)
+and, unlike zero-mean/unit-std, they already remove the common image component.
+
+Units: ``cos`` in [-1, 1] is the cosine similarity of the L2-normalized standardized
+vectors; the distance is ``d = 1 - cos`` in [0, 2] (0 = identical direction).
+``row_normalize`` then expresses a row of distances in units of that row's own spread.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+_EPS = 1e-6
+
+
+def l2_normalize(x: np.ndarray) -> np.ndarray:
+    """Rows scaled to unit length (zero rows stay zero)."""
+    x = np.asarray(x, dtype=np.float32)
+    n = np.linalg.norm(x, axis=-1, keepdims=True)
+    return x / np.maximum(n, _EPS)
+
+
+def standardize(x: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
+    """Eq. 5 of seed 004: ``(x - mean) / std``, then L2 rows (ready for cosine)."""
+    z = (np.asarray(x, np.float32) - mean) / np.maximum(std, _EPS)
+    return l2_normalize(z)
+
+
+def route_stats(route_desc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and std per dimension over the whole route (what the route file stores)."""
+    r = np.asarray(route_desc, np.float64)
+    return r.mean(axis=0).astype(np.float32), r.std(axis=0).astype(np.float32)
+
+
+class RunningStandardizer:
+    """Causal query-side standardizer: Welford running mean/variance plus a fading prior.
+
+    ``push(x)`` standardizes ``x`` with the statistics of the frames pushed *before* it
+    (blended with the prior), then adds ``x`` to them. The output for a frame therefore
+    never depends on later frames.
+    """
+
+    def __init__(self, prior_mean: np.ndarray, prior_std: np.ndarray, prior_frames: float = 10.0):
+        self.prior_mean = np.asarray(prior_mean, np.float64)
+        self.prior_var = np.asarray(prior_std, np.float64) ** 2
+        self.n0 = float(prior_frames)
+        self.n = 0
+        self._mean = np.zeros_like(self.prior_mean)
+        self._m2 = np.zeros_like(self.prior_mean)
+
+    def stats(self) -> tuple[np.ndarray, np.ndarray]:
+        """Current (mean, std): pooled prior pseudo-frames and real frames.
+
+        Pooling treats the prior as n0 frames with mean ``prior_mean`` and variance
+        ``prior_var``; the pooled variance includes the between-group term, so a query
+        whose mean has drifted away from the route's is not under-dispersed.
+        """
+        n, n0 = self.n, self.n0
+        if n == 0:
+            return self.prior_mean.astype(np.float32), np.sqrt(self.prior_var).astype(np.float32)
+        if n0 == 0:
+            var = self._m2 / n
+            return self._mean.astype(np.float32), np.sqrt(var).astype(np.float32)
+        tot = n0 + n
+        mean = (n0 * self.prior_mean + n * self._mean) / tot
+        delta = self._mean - self.prior_mean
+        m2 = n0 * self.prior_var + self._m2 + delta**2 * n0 * n / tot
+        return mean.astype(np.float32), np.sqrt(m2 / tot).astype(np.float32)
+
+    def update(self, x: np.ndarray) -> None:
+        """Welford's update with one frame."""
+        x = np.asarray(x, np.float64)
+        self.n += 1
+        d = x - self._mean
+        self._mean += d / self.n
+        self._m2 += d * (x - self._mean)
+
+    def push(self, x: np.ndarray) -> np.ndarray:
+        """Standardize ``x`` with past frames only (L2-normalized), then learn from it."""
+        mean, std = self.stats()
+        z = standardize(x[None, :], mean, std)[0]
+        self.update(x)
+        return z
+
+
+def cosine_distance(query_z: np.ndarray, route_z: np.ndarray) -> np.ndarray:
+    """``1 - cos`` for L2-normalized rows: (T, D) x (N, D) -> (T, N) in [0, 2]."""
+    q = np.atleast_2d(query_z)
+    return np.clip(1.0 - q @ route_z.T, 0.0, 2.0).astype(np.float32)
+
+
+def row_normalize(d: np.ndarray) -> np.ndarray:
+    """Each row of distances minus its median, divided by its robust spread.
+
+    Why: how close the best route frame is in ``1 - cos`` depends on the query frame
+    (a blurred or dark frame is far from everything, a bland one close to everything)
+    and on the condition change. Relative to the row's own distribution, a true match
+    stands out by a similar number of spreads whatever the frame, so one hidden cost
+    works across frames, routes and conditions. The spread is 1.4826 x the median
+    absolute deviation (= std for Gaussian rows), robust to the match itself.
+    """
+    d = np.atleast_2d(np.asarray(d, np.float32))
+    med = np.median(d, axis=1, keepdims=True)
+    mad = np.median(np.abs(d - med), axis=1, keepdims=True) * 1.4826
+    return ((d - med) / np.maximum(mad, _EPS)).astype(np.float32)
+
+
+def distance_matrix(
+    query_desc: np.ndarray,
+    route_desc: np.ndarray,
+    route_mean: np.ndarray,
+    route_std: np.ndarray,
+    prior_frames: float = 10.0,
+) -> np.ndarray:
+    """Offline (T, N) ``1 - cos`` matrix with the same causal query standardization the
+    online matcher uses, so offline and online see identical distances."""
+    rz = standardize(route_desc, route_mean, route_std)
+    st = RunningStandardizer(route_mean, route_std, prior_frames)
+    qz = np.stack([st.push(x) for x in np.asarray(query_desc, np.float32)])
+    return cosine_distance(qz, rz)

@@ -1,0 +1,320 @@
+"""The live navigation loop: capture, embedding and matching in their own threads.
+
+    capture thread --[slot of 1: newest frame wins]--> embed thread --[queue of 2]--> match thread
+                                                                                        |-> say(cue)
+
+When embedding falls behind, the capture thread overwrites the waiting frame: a stale
+frame is dropped, never queued, so cues always describe where the user is now. The
+match thread owns every call that changes navigation state (``localize``, button and
+camera events), so the core needs no locks, and it logs to the session exactly the
+order in which it applied them; ``intoer replay`` reproduces the same cues from that.
+Per-stage latencies and drop counts are logged periodically and summarised at exit.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from intoer_app.capture.frame import Frame
+from intoer_app.speak.cue import Cue
+
+log = logging.getLogger(__name__)
+
+
+class LatestSlot:
+    """A one-item mailbox: ``put`` replaces an unread item (counted as dropped)."""
+
+    def __init__(self) -> None:
+        self._cond = threading.Condition()
+        self._item: Any = None
+        self._has = False
+        self._closed = False
+        self.dropped = 0
+
+    def put(self, item: Any) -> None:
+        with self._cond:
+            if self._has:
+                self.dropped += 1
+            self._item, self._has = item, True
+            self._cond.notify()
+
+    def take(self, timeout: float | None = None) -> Any:
+        """The newest item; None on timeout or when closed and empty."""
+        with self._cond:
+            if not self._has and not self._closed:
+                self._cond.wait(timeout)
+            if not self._has:
+                return None
+            item, self._item, self._has = self._item, None, False
+            return item
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+    @property
+    def finished(self) -> bool:
+        with self._cond:
+            return self._closed and not self._has
+
+
+@dataclass
+class LoopStats:
+    """Counters and per-frame latencies (ms) of one run."""
+
+    captured: int = 0
+    dropped: int = 0
+    embedded: int = 0
+    unusable: int = 0
+    localized: int = 0
+    cues: int = 0
+    camera_events: int = 0
+    button_events: int = 0
+    capture_to_embedded_ms: list[float] = field(default_factory=list)
+    embed_ms: list[float] = field(default_factory=list)
+    match_ms: list[float] = field(default_factory=list)
+    end_to_end_ms: list[float] = field(default_factory=list)
+    wall_s: float = 0.0
+
+    def summary(self) -> dict[str, Any]:
+        out: dict[str, Any] = {k: getattr(self, k) for k in (
+            "captured", "dropped", "embedded", "unusable", "localized", "cues",
+            "camera_events", "button_events")}
+        out["wall_s"] = round(self.wall_s, 3)
+        out["processed_fps"] = round(self.localized / self.wall_s, 2) if self.wall_s > 0 else 0.0
+        for name in ("capture_to_embedded_ms", "embed_ms", "match_ms", "end_to_end_ms"):
+            values = np.asarray(getattr(self, name), dtype=np.float64)
+            if values.size:
+                out[name] = {"median": round(float(np.median(values)), 2),
+                             "p95": round(float(np.percentile(values, 95)), 2),
+                             "max": round(float(values.max()), 2)}
+        return out
+
+    def line(self) -> str:
+        s = self.summary()
+
+        def med(k: str) -> str:
+            return f"{s[k]['median']:.0f}/{s[k]['p95']:.0f}" if k in s else "-"
+        return (f"frames {s['captured']} captured, {s['dropped']} dropped stale, "
+                f"{s['localized']} localized ({s['unusable']} unusable), {s['processed_fps']} fps; "
+                f"ms median/p95: capture->embedded {med('capture_to_embedded_ms')}, "
+                f"embed {med('embed_ms')}, match {med('match_ms')}, "
+                f"end-to-end {med('end_to_end_ms')}")
+
+
+@dataclass
+class _Embedded:
+    frame: Frame
+    code: np.ndarray | None
+    t_captured: float
+    t_embedded: float
+
+
+class RealtimeLoop:
+    """Run ``core`` live on ``camera`` until the source ends or ``stop()`` is called.
+
+    ``say``: non-blocking audio (``AudioEngine.say``). ``buttons``: a started
+    ``ButtonSource`` (gestures mapped with ``nav_action``). ``session``: a
+    ``SessionWriter`` of kind navigate. ``on_camera_event(kind, t)``: an extra hook
+    for the caller (the core already resets its matcher window on ``camera_back``).
+    ``max_fps`` caps how often frames are taken from the camera, to save battery.
+    """
+
+    def __init__(self, camera, core, *, say: Callable[[Cue], None] | None = None,
+                 buttons=None, session=None, max_fps: float | None = None,
+                 on_camera_event: Callable[[str, float], None] | None = None,
+                 stats_every_s: float = 30.0, clock: Callable[[], float] = time.monotonic) -> None:
+        self.camera, self.core = camera, core
+        self.say, self.buttons, self.session = say, buttons, session
+        self.max_fps = max_fps if max_fps and max_fps > 0 else None
+        self.on_camera_event = on_camera_event
+        self.stats_every_s = stats_every_s
+        self.clock = clock
+        self.stats = LoopStats()
+        self.cues: list[Cue] = []
+        self._slot = LatestSlot()
+        self._matchq: queue.Queue[_Embedded | None] = queue.Queue(maxsize=2)
+        self._stop = threading.Event()
+        self._errors: list[BaseException] = []
+        self._last_seq = -1
+        self._last_t = 0.0
+
+    def stop(self) -> None:
+        """Ask the loop to finish (e.g. from a SIGTERM handler); safe from any thread."""
+        self._stop.set()
+        interrupt = getattr(self.camera, "stop", None)
+        if interrupt is not None:
+            interrupt()
+        self._slot.close()
+
+    def run(self, max_frames: int | None = None) -> LoopStats:
+        """Open the camera, run until done, close everything; returns the stats."""
+        self.camera.open()
+        t0 = self.clock()
+        threads = [threading.Thread(target=self._guard, args=(self._capture, max_frames),
+                                    name="capture", daemon=True),
+                   threading.Thread(target=self._guard, args=(self._embed,), name="embed",
+                                    daemon=True)]
+        try:
+            self._emit(self.core.start(t0))
+            self._log_event(t0, "nav_start", "")
+            for th in threads:
+                th.start()
+            self._match_loop()
+        finally:
+            self.stop()
+            for th in threads:
+                th.join(timeout=5.0)
+            self.camera.close()
+            t_end = self._last_t if self.stats.localized else t0
+            self._emit(self.core.finish(t_end))
+            self._log_event(t_end, "nav_finish", "")
+            self.stats.wall_s = self.clock() - t0
+            self.stats.dropped = self._slot.dropped
+            log.info("realtime: %s", self.stats.line())
+        if self._errors:
+            raise self._errors[0]
+        return self.stats
+
+    # --- threads --------------------------------------------------------------------
+    def _guard(self, fn, *args) -> None:
+        try:
+            fn(*args)
+        except BaseException as exc:  # noqa: BLE001 - surfaced by run()
+            self._errors.append(exc)
+            self._stop.set()
+        finally:
+            if fn == self._capture:
+                self._slot.close()
+            else:
+                self._put_end()
+
+    def _put_end(self) -> None:
+        while True:
+            try:
+                self._matchq.put(None, timeout=0.2)
+                return
+            except queue.Full:
+                if self._stop.is_set():  # match loop may be gone: make room for the marker
+                    try:
+                        self._matchq.get_nowait()
+                    except queue.Empty:
+                        pass
+
+    def _capture(self, max_frames: int | None) -> None:
+        period = 1.0 / self.max_fps if self.max_fps else 0.0
+        next_at = 0.0
+        n = 0
+        while not self._stop.is_set() and (max_frames is None or n < max_frames):
+            if period:
+                wait = next_at - self.clock()
+                if wait > 0 and self._stop.wait(wait):
+                    break
+            frame = self.camera.read()
+            if frame is None:
+                break
+            t = self.clock()
+            next_at = t + period
+            self.stats.captured += 1
+            n += 1
+            self._slot.put((frame, t))
+
+    def _embed(self) -> None:
+        while True:
+            item = self._slot.take(timeout=0.2)
+            if item is None:
+                if self._slot.finished or self._stop.is_set():
+                    return
+                continue
+            frame, t_cap = item
+            if self.session is not None:
+                frame = self.session.write_frame(frame)
+            t_start = self.clock()
+            code = self.core.embed(frame)
+            t_done = self.clock()
+            self.stats.embed_ms.append((t_done - t_start) * 1000.0)
+            self.stats.capture_to_embedded_ms.append((t_done - t_cap) * 1000.0)
+            if code is None:
+                self.stats.unusable += 1
+            else:
+                self.stats.embedded += 1
+            while not self._stop.is_set():
+                try:
+                    self._matchq.put(_Embedded(frame, code, t_cap, t_done), timeout=0.2)
+                    break
+                except queue.Full:
+                    continue
+
+    def _match_loop(self) -> None:
+        next_stats = self.clock() + self.stats_every_s
+        while True:
+            try:
+                item = self._matchq.get(timeout=0.05)
+            except queue.Empty:
+                item = False
+            self._controls()
+            if item is None:  # embed thread finished
+                break
+            if item is not False:
+                self._localize(item)
+            if self.clock() >= next_stats:
+                next_stats = self.clock() + self.stats_every_s
+                log.info("realtime: %s", self.stats.line())
+        self._controls()
+
+    def _localize(self, item: _Embedded) -> None:
+        t0 = self.clock()
+        step = self.core.localize(item.frame, item.code)
+        t1 = self.clock()
+        self.stats.match_ms.append((t1 - t0) * 1000.0)
+        self._last_seq, self._last_t = item.frame.seq, item.frame.timestamp
+        self.stats.localized += 1
+        if self.session is not None:
+            self.session.position(item.frame.seq, step.match)
+        self._emit(step.cues)
+        self.stats.end_to_end_ms.append((self.clock() - item.t_captured) * 1000.0)
+
+    def _controls(self) -> None:
+        """Apply button presses and camera events between frames (in the match thread)."""
+        events = getattr(self.camera, "events", None)
+        while events is not None:
+            try:
+                ev = events.get_nowait()
+            except queue.Empty:
+                break
+            self.stats.camera_events += 1
+            self._log_event(ev.time, ev.kind, ev.detail)
+            if ev.kind in ("camera_lost", "camera_back"):
+                self._emit(self.core.on_camera_event(ev.kind, ev.time))
+                if self.on_camera_event is not None:
+                    self.on_camera_event(ev.kind, ev.time)
+        if self.buttons is not None:
+            from intoer_app.inputs.buttons import nav_action
+            for ev in self.buttons.poll():
+                action = nav_action(ev)
+                if action is None:
+                    continue
+                self.stats.button_events += 1
+                self._log_event(ev.time, "button", action)
+                self._emit(self.core.on_button(action, ev.time))
+
+    def _emit(self, cues: list[Cue]) -> None:
+        for cue in cues:
+            self.cues.append(cue)
+            self.stats.cues += 1
+            if self.session is not None:
+                self.session.cue(cue)
+            if self.say is not None:
+                self.say(cue)
+
+    def _log_event(self, t: float, kind: str, value: str) -> None:
+        if self.session is not None:
+            self.session.event(t, kind, value, frame=self._last_seq)

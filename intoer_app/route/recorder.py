@@ -1,0 +1,77 @@
+"""Recording a route: frames in, one finished route file out."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Iterable
+
+import cv2
+
+from intoer_app.capture.frame import Frame
+from intoer_app.embed.quality import frame_problem
+from intoer_app.errors import CaptureError
+from intoer_app.route.model import Landmark
+from intoer_app.route.store import RouteWriter
+
+log = logging.getLogger(__name__)
+
+THUMB_WIDTH = 160
+
+
+def thumbnail_jpeg(image, width: int = THUMB_WIDTH, quality: int = 70) -> bytes:
+    """A small JPEG of the frame, kept in the route so a helper can review it later."""
+    h, w = image.shape[:2]
+    small = cv2.resize(image, (width, max(1, round(h * width / w))), interpolation=cv2.INTER_AREA)
+    ok, buf = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return buf.tobytes() if ok else b""
+
+
+def record_route(frames: Iterable[Frame], embedder, out: Path, *, camera: str = "",
+                 landmarks: Iterable[Landmark] = (), name: str | None = None,
+                 on_frame=None, extra_meta: dict | None = None) -> dict:
+    """Embed every usable frame into a new route file; returns a summary dict.
+
+    Frames that cannot be matched (blank, wrong shape) are skipped and counted, so a
+    landmark's ``frame_index`` refers to the input frame sequence number and is mapped
+    onto the stored route index. An interrupted recording keeps what was stored.
+    """
+    writer = RouteWriter(out, manifest_sha256=embedder.manifest_sha256, dim=embedder.dim,
+                         camera=camera, name=name, extra_meta=extra_meta)
+    seq_to_index: dict[int, int] = {}
+    skipped = 0
+    try:
+        for frame in frames:
+            problem = frame_problem(frame.image)
+            if problem is not None:
+                skipped += 1
+                log.warning("frame %d skipped: %s", frame.seq, problem)
+                continue
+            idx = writer.add_frame(frame.timestamp, embedder.embed(frame.image),
+                                   thumbnail_jpeg(frame.image), frame.gnss)
+            seq_to_index[frame.seq] = idx
+            if on_frame is not None:
+                for lm in on_frame(frame, idx) or ():
+                    writer.add_landmark(idx, lm.kind, lm.label)
+    except BaseException:
+        writer.abort()
+        raise
+    if writer.n_frames < 2:
+        writer.abort()
+        Path(out).unlink(missing_ok=True)
+        raise CaptureError(f"{camera or out}: only {writer.n_frames} usable frames; nothing recorded")
+    n_landmarks = 0
+    for lm in landmarks:
+        idx = _nearest_index(seq_to_index, lm.frame_index)
+        writer.add_landmark(idx, lm.kind, lm.label)
+        n_landmarks += 1
+    writer.finish(embedder.decode)
+    return {"route": str(out), "frames": writer.n_frames, "skipped": skipped,
+            "landmarks": n_landmarks}
+
+
+def _nearest_index(seq_to_index: dict[int, int], seq: int) -> int:
+    if seq in seq_to_index:
+        return seq_to_index[seq]
+    nearest = min(seq_to_index, key=lambda s: abs(s - seq))
+    return seq_to_index[nearest]

@@ -1,0 +1,227 @@
+"""SQLite route files: one file per recorded route, written incrementally while walking.
+
+Why SQLite: a walk must survive the device being switched off mid-recording. WAL mode
+plus a commit at least once a second means a crash loses under a second of frames and
+never corrupts what is already there. Reading the whole route back is one query.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from intoer_app.capture.frame import GnssFix
+from intoer_app.errors import RouteFileError
+from intoer_app.route.model import Landmark, Route
+
+SCHEMA_VERSION = 1
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS frames (
+    idx INTEGER PRIMARY KEY,
+    timestamp REAL NOT NULL,
+    descriptor BLOB NOT NULL,
+    thumbnail BLOB,
+    lat REAL, lon REAL, fix_quality INTEGER, satellites INTEGER, hdop REAL
+);
+CREATE TABLE IF NOT EXISTS landmarks (
+    frame_index INTEGER NOT NULL,
+    kind TEXT NOT NULL,
+    label TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS stats (name TEXT PRIMARY KEY, value BLOB NOT NULL);
+"""
+
+
+class RouteWriter:
+    """Appends frames and landmarks to a new route file, committing at least every second.
+
+    ``finish()`` computes the per-dimension statistics matching needs (route mean/std
+    over the decoded descriptors) and marks the file complete; a file that was never
+    finished (power cut) can still be completed later by ``finish_route``.
+    """
+
+    def __init__(self, path: Path, *, manifest_sha256: str, dim: int, camera: str = "",
+                 name: str | None = None, commit_interval_s: float = 1.0,
+                 extra_meta: dict | None = None) -> None:
+        self.path = Path(path)
+        if self.path.exists():
+            raise RouteFileError(f"{self.path}: route file already exists (choose another name)")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.dim = dim
+        self._db = sqlite3.connect(self.path, check_same_thread=False)
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.executescript(_SCHEMA)
+        meta = {
+            "schema_version": str(SCHEMA_VERSION),
+            "manifest_sha256": manifest_sha256,
+            "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "camera": camera,
+            "name": name or self.path.stem,
+            "dim": str(dim),
+            "complete": "0",
+            "extra": json.dumps(extra_meta or {}),
+        }
+        self._db.executemany("INSERT OR REPLACE INTO meta VALUES (?, ?)", meta.items())
+        self._db.commit()
+        self._interval = commit_interval_s
+        self._last_commit = time.monotonic()
+        self.n_frames = 0
+
+    def add_frame(self, timestamp: float, code: np.ndarray, thumbnail_jpeg: bytes | None = None,
+                  gnss: GnssFix | None = None) -> int:
+        """Store one frame's uint8 descriptor; returns its route index."""
+        code = np.ascontiguousarray(code, dtype=np.uint8)
+        if code.shape != (self.dim,):
+            raise ValueError(f"descriptor shape {code.shape} != ({self.dim},)")
+        idx = self.n_frames
+        g = gnss
+        self._db.execute(
+            "INSERT INTO frames VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (idx, float(timestamp), code.tobytes(), thumbnail_jpeg,
+             g.lat if g else None, g.lon if g else None, g.quality if g else None,
+             g.satellites if g else None, g.hdop if g else None),
+        )
+        self.n_frames += 1
+        self._maybe_commit()
+        return idx
+
+    def add_landmark(self, frame_index: int, kind: str, label: str) -> None:
+        self._db.execute("INSERT INTO landmarks VALUES (?, ?, ?)", (int(frame_index), kind, label))
+        self._maybe_commit()
+
+    def _maybe_commit(self) -> None:
+        now = time.monotonic()
+        if now - self._last_commit >= self._interval:
+            self._db.commit()
+            self._last_commit = now
+
+    def finish(self, decode) -> Path:
+        """Commit, compute route statistics with ``decode`` (codes -> float), close."""
+        self._db.commit()
+        self._db.close()
+        finish_route(self.path, decode)
+        return self.path
+
+    def abort(self) -> None:
+        """Commit what was recorded and close without statistics (file stays resumable)."""
+        try:
+            self._db.commit()
+        finally:
+            self._db.close()
+
+
+def finish_route(path: Path, decode) -> None:
+    """Compute and store the route's descriptor mean/std and mark it complete."""
+    with _connect(path) as db:
+        dim = int(_meta(db, path)["dim"])
+        codes = _codes(db, dim, path)
+        if len(codes) < 2:
+            raise RouteFileError(f"{path}: route has {len(codes)} frames; at least 2 are needed")
+        feats = decode(codes).astype(np.float64)
+        mean = feats.mean(axis=0).astype(np.float32)
+        std = feats.std(axis=0).astype(np.float32)
+        db.executemany("INSERT OR REPLACE INTO stats VALUES (?, ?)",
+                       [("mean", mean.tobytes()), ("std", std.tobytes())])
+        db.execute("INSERT OR REPLACE INTO meta VALUES ('complete', '1')")
+        db.commit()
+
+
+def _connect(path: Path) -> sqlite3.Connection:
+    path = Path(path)
+    if not path.is_file():
+        raise RouteFileError(f"{path}: route file not found")
+    try:
+        db = sqlite3.connect(f"file:{path}?mode=rw", uri=True)
+        db.execute("SELECT count(*) FROM sqlite_master").fetchone()
+    except sqlite3.DatabaseError as exc:
+        raise RouteFileError(f"{path}: not a route file or truncated ({exc})") from None
+    return db
+
+
+def _meta(db: sqlite3.Connection, path: Path) -> dict[str, str]:
+    try:
+        meta = dict(db.execute("SELECT key, value FROM meta").fetchall())
+    except sqlite3.DatabaseError as exc:
+        raise RouteFileError(f"{path}: not a route file or truncated ({exc})") from None
+    if meta.get("schema_version") != str(SCHEMA_VERSION):
+        raise RouteFileError(f"{path}: route schema version {meta.get('schema_version')!r}, "
+                             f"this app reads {SCHEMA_VERSION}")
+    return meta
+
+
+def _codes(db: sqlite3.Connection, dim: int, path: Path) -> np.ndarray:
+    try:
+        rows = db.execute("SELECT descriptor FROM frames ORDER BY idx").fetchall()
+    except sqlite3.DatabaseError as exc:
+        raise RouteFileError(f"{path}: frames unreadable, file truncated or corrupt ({exc})") from None
+    if any(len(r[0]) != dim for r in rows):
+        raise RouteFileError(f"{path}: a stored descriptor is not {dim} bytes (corrupt file)")
+    return np.frombuffer(b"".join(r[0] for r in rows), dtype=np.uint8).reshape(len(rows), dim)
+
+
+def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route:
+    """Read a complete route file into plain data, refusing files from another model."""
+    path = Path(path)
+    with _connect(path) as db:
+        meta = _meta(db, path)
+        if expected_manifest_sha256 and meta.get("manifest_sha256") != expected_manifest_sha256:
+            raise RouteFileError(
+                f"{path}: route was recorded with another model (manifest "
+                f"{meta.get('manifest_sha256', '?')[:12]}, this app uses {expected_manifest_sha256[:12]}); "
+                "record the route again")
+        if meta.get("complete") != "1":
+            raise RouteFileError(f"{path}: route recording was not finished "
+                                 "(run `intoer route finish` to complete it)")
+        dim = int(meta["dim"])
+        codes = _codes(db, dim, path)
+        try:
+            rows = db.execute("SELECT timestamp, lat, lon, fix_quality, satellites, hdop "
+                              "FROM frames ORDER BY idx").fetchall()
+            lms = db.execute("SELECT frame_index, kind, label FROM landmarks "
+                             "ORDER BY frame_index").fetchall()
+            stats = dict(db.execute("SELECT name, value FROM stats").fetchall())
+        except sqlite3.DatabaseError as exc:
+            raise RouteFileError(f"{path}: file truncated or corrupt ({exc})") from None
+    if len(codes) < 2 or "mean" not in stats:
+        raise RouteFileError(f"{path}: route has no usable frames")
+    gnss = [GnssFix(lat, lon, q or 0, s or 0, h) if lat is not None else None
+            for _, lat, lon, q, s, h in rows]
+    return Route(
+        name=meta.get("name", path.stem),
+        manifest_sha256=meta["manifest_sha256"],
+        codes=codes,
+        timestamps=np.array([r[0] for r in rows], dtype=np.float64),
+        landmarks=[Landmark(int(i), k, lab) for i, k, lab in lms],
+        gnss=gnss,
+        mean=np.frombuffer(stats["mean"], dtype=np.float32).copy(),
+        std=np.frombuffer(stats["std"], dtype=np.float32).copy(),
+        camera=meta.get("camera", ""),
+        created=meta.get("created", ""),
+        meta=json.loads(meta.get("extra", "{}")),
+    )
+
+
+def route_summary(path: Path) -> dict:
+    """What `intoer route info` prints; works on unfinished files too."""
+    with _connect(path) as db:
+        meta = _meta(db, path)
+        try:
+            n, t0, t1 = db.execute("SELECT count(*), min(timestamp), max(timestamp) FROM frames").fetchone()
+            n_gnss = db.execute("SELECT count(*) FROM frames WHERE lat IS NOT NULL").fetchone()[0]
+            lms = db.execute("SELECT frame_index, kind, label FROM landmarks ORDER BY frame_index").fetchall()
+        except sqlite3.DatabaseError as exc:
+            raise RouteFileError(f"{path}: file truncated or corrupt ({exc})") from None
+    return {
+        "file": str(path), "name": meta.get("name"), "created": meta.get("created"),
+        "camera": meta.get("camera"), "model_manifest_sha256": meta.get("manifest_sha256"),
+        "complete": meta.get("complete") == "1", "frames": n,
+        "duration_s": round((t1 - t0), 2) if n else 0.0, "frames_with_gnss": n_gnss,
+        "landmarks": [{"frame": i, "kind": k, "label": lab} for i, k, lab in lms],
+    }

@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# One-time set-up of a development / CI checkout on Debian or Raspberry Pi OS:
+# system packages (espeak-ng for speech, python3-venv), a virtual environment in .venv,
+# and the project installed into it. Safe to run again; it only adds what is missing.
+#   INTOER_EXTRAS=test,build  pip extras to install (default: test)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ] && command -v sudo >/dev/null 2>&1; then SUDO="sudo"; fi
+
+need_apt=()
+command -v espeak-ng >/dev/null 2>&1 || need_apt+=(espeak-ng)
+python3 -c 'import ensurepip, venv' >/dev/null 2>&1 || need_apt+=(python3-venv)
+if [ ${#need_apt[@]} -gt 0 ]; then
+    if command -v apt-get >/dev/null 2>&1; then
+        echo "setup: installing system packages: ${need_apt[*]}"
+        $SUDO apt-get update -qq
+        DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq "${need_apt[@]}" >/dev/null
+    else
+        echo "setup: please install ${need_apt[*]} (no apt-get here)" >&2
+        exit 1
+    fi
+fi
+
+python3 - <<'PY'
+import sys
+if sys.version_info < (3, 11):
+    sys.exit(f"setup: Python 3.11+ is needed, this is {sys.version.split()[0]}")
+PY
+
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
+extras="${INTOER_EXTRAS:-test}"
+.venv/bin/python -m pip install -q -e ".[${extras}]" 2>&1 | grep -v -E "^WARNING: Location|^$" || true
+.venv/bin/python -c "import intoer_app, onnxruntime, ortools, cv2" \
+    || { echo "setup: the installation is incomplete" >&2; exit 1; }
+echo "setup: ready (.venv, extras: ${extras})"

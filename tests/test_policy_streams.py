@@ -1,0 +1,253 @@
+"""Scripted MatchResult streams through the real CuePolicy: exact cue sequences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from intoer_app.capture.frame import GnssFix
+from intoer_app.errors import ConfigError, RouteFileError
+from intoer_app.match.result import MatchResult
+from intoer_app.nav.policy import CuePolicy, PolicySettings, RouteFacts
+from intoer_app.route.model import Landmark, Route
+from intoer_app.speak.cue import CueKind, Priority
+
+DT = 0.45  # seconds between frames, recorded and walked
+N = 100
+
+
+def facts(spacing: float | None = 1.0, timestamps: bool = True) -> RouteFacts:
+    return RouteFacts(
+        name="to the bakery", n_frames=N,
+        landmarks=(Landmark(30, "door", "main door"), Landmark(60, "crossing", "crossing")),
+        timestamps=tuple(i * DT for i in range(N)) if timestamps else None,
+        frame_spacing_m=spacing)
+
+
+def run(policy: CuePolicy, stream: list[MatchResult]):
+    """Feed the stream; return [(query_index, kind, text)] for every cue."""
+    out = []
+    for m in stream:
+        for c in policy.update(m):
+            out.append((m.query_index, c.kind, c.text))
+    return out
+
+
+def on(q: int, r: int, conf: float = 0.9) -> MatchResult:
+    return MatchResult(q, r, conf, 0.5, r, timestamp=q * DT)
+
+
+def off(q: int, conf: float = 0.0) -> MatchResult:
+    return MatchResult(q, None, conf, -0.1, None, timestamp=q * DT)
+
+
+def clean_walk() -> list[MatchResult]:
+    return [on(q, q) for q in range(N)]
+
+
+def kinds_texts(cues):
+    return [(k, t) for _, k, t in cues]
+
+
+CLEAN_EXPECTED = [
+    (CueKind.LANDMARK_AHEAD, "Main door in about 15 metres."),
+    (CueKind.PROGRESS, "A quarter of the way. About 75 metres to go."),
+    (CueKind.LANDMARK_REACHED, "Reached main door."),
+    (CueKind.LANDMARK_AHEAD, "Crossing in about 15 metres."),
+    (CueKind.PROGRESS, "Half way. About 50 metres to go."),
+    (CueKind.LANDMARK_REACHED, "Reached crossing."),
+    (CueKind.PROGRESS, "Three quarters of the way. About 25 metres to go."),
+    (CueKind.ARRIVED, "Arrived."),
+]
+
+
+def test_clean_walk_exact_sequence():
+    p = CuePolicy(facts())
+    start = p.start(0.0)
+    assert [c.text for c in start] == [
+        "Navigation started. Route to the bakery, about 100 metres, 2 landmarks."]
+    cues = run(p, clean_walk())
+    assert kinds_texts(cues) == CLEAN_EXPECTED
+    frames = {t: q for q, _, t in cues}
+    # 8 s ahead at 1/0.45 frames per second is 17.8 frames: said 17 frames before.
+    assert frames["Main door in about 15 metres."] == 13
+    assert frames["Reached main door."] == 29
+    assert frames["Arrived."] == N - 1 - 2
+    assert p.finish(N * DT) == []  # arrived already: nothing more
+
+
+def test_one_outlier_frame_does_not_flip():
+    stream = clean_walk()
+    stream[40] = off(40)                      # one rejected frame
+    stream[45] = on(45, 95)                   # one confident jump far ahead
+    stream[52] = on(52, 3)                    # one confident jump far back
+    stream[70] = on(70, 70, conf=0.1)         # one low-confidence frame
+    cues = run(CuePolicy(facts()), stream)
+    assert kinds_texts(cues) == CLEAN_EXPECTED
+
+
+def test_detour_off_then_back_within_bounds():
+    rng = np.random.default_rng(7)
+    stream = [on(q, q) for q in range(41)]
+    first_bad = 41
+    for q in range(first_bad, 56):
+        # Off route: mostly rejected, sometimes a confident but random match.
+        stream.append(on(q, int(rng.integers(0, N))) if q % 4 == 0 else off(q, 0.2))
+    first_good = 56
+    stream += [on(q, q - 11) for q in range(first_good, N + 11)]
+    p = CuePolicy(facts())
+    cues = run(p, stream)
+    kinds = [k for _, k, _ in cues]
+    assert kinds.count(CueKind.OFF_ROUTE) == 1 and kinds.count(CueKind.BACK_ON_ROUTE) == 1
+    q_off = next(q for q, k, _ in cues if k is CueKind.OFF_ROUTE)
+    q_back = next(q for q, k, _ in cues if k is CueKind.BACK_ON_ROUTE)
+    assert q_off - first_bad < 5, "off route must be announced within 5 frames"
+    assert q_back - first_good < 10, "back on route must be announced within 10 frames"
+    # Nothing about position while off route (the rejoining frame may add the next
+    # landmark right after "back on route").
+    assert [k for q, k, _ in cues if q_off < q < q_back] == []
+    assert kinds_texts(cues) == [
+        (CueKind.LANDMARK_AHEAD, "Main door in about 15 metres."),
+        (CueKind.PROGRESS, "A quarter of the way. About 75 metres to go."),
+        (CueKind.LANDMARK_REACHED, "Reached main door."),
+        (CueKind.OFF_ROUTE, "Off route."),
+        (CueKind.BACK_ON_ROUTE, "Back on route."),
+        (CueKind.LANDMARK_AHEAD, "Crossing in about 10 metres."),
+        (CueKind.PROGRESS, "Half way. About 50 metres to go."),
+        (CueKind.LANDMARK_REACHED, "Reached crossing."),
+        (CueKind.PROGRESS, "Three quarters of the way. About 25 metres to go."),
+        (CueKind.ARRIVED, "Arrived."),
+    ]
+    p2 = CuePolicy(facts())
+    urgent = [c for m in stream[:50] for c in p2.update(m) if c.kind is CueKind.OFF_ROUTE]
+    assert urgent and urgent[0].priority is Priority.URGENT and urgent[0].earcon == "off_route"
+
+
+def test_long_detour_reminds_calmly():
+    stream = [on(q, q) for q in range(20)] + [off(q) for q in range(20, 120)]
+    cues = run(CuePolicy(facts()), stream)
+    offs = [(q, t) for q, k, t in cues if k is CueKind.OFF_ROUTE]
+    # 100 frames x 0.45 s = 45 s off route: the alarm, then one reminder after 30 s.
+    assert [t for _, t in offs] == ["Off route.", "Still off route."]
+    assert (offs[1][0] - offs[0][0]) * DT >= 30.0
+
+
+def test_standing_still_no_chatter():
+    rng = np.random.default_rng(3)
+    walk = [on(q, q) for q in range(20)]
+    stand = [on(q, 20 + int(rng.integers(-1, 2))) for q in range(20, 80)]  # 27 s of jitter
+    resume = [on(q, q - 60) for q in range(80, N + 60)]
+    cues = run(CuePolicy(facts()), walk + stand + resume)
+    assert [c for c in cues if 20 <= c[0] < 80] == []
+    assert kinds_texts(cues) == CLEAN_EXPECTED
+
+
+def test_walking_faster_announces_earlier_in_frames_same_lead_in_time():
+    slow = run(CuePolicy(facts()), clean_walk())
+    fast_stream = [on(q, min(2 * q, N - 1)) for q in range(N // 2 + 5)]
+    p = CuePolicy(facts())
+    fast = run(p, fast_stream)
+    kinds = [k for _, k, _ in fast]
+    assert kinds.count(CueKind.LANDMARK_REACHED) == 2
+    assert kinds.count(CueKind.ARRIVED) == 1
+    assert kinds.index(CueKind.LANDMARK_AHEAD) < kinds.index(CueKind.LANDMARK_REACHED)
+
+    def lead(cues, label):
+        q_ahead = next(q for q, k, t in cues if k is CueKind.LANDMARK_AHEAD and label in t)
+        q_reach = next(q for q, k, t in cues if k is CueKind.LANDMARK_REACHED and label in t)
+        return q_ahead, q_reach
+
+    sa, sr = lead(slow, "rossing")
+    fa, fr = lead(fast, "rossing")
+    # Fast walker: route frames advance 2 per query frame, so the warning comes further
+    # (in route frames) from the crossing, but about as many seconds before it.
+    assert 2 * fa < 60 - 17 and abs((fr - fa) - (sr - sa)) * DT < 2.0
+    fast_ahead = next(t for _, k, t in fast if k is CueKind.LANDMARK_AHEAD and "rossing" in t)
+    assert fast_ahead == "Crossing in about 30 metres."
+
+
+def test_arrived_once_and_only_when_confident():
+    p = CuePolicy(facts())
+    stream = clean_walk() + [on(q, N - 1) for q in range(N, N + 20)]
+    cues = run(p, stream)
+    assert [k for _, k, _ in cues].count(CueKind.ARRIVED) == 1
+    assert p.finish(99.0) == []
+
+    p = CuePolicy(facts())
+    stream = [on(q, q) for q in range(90)] + [on(q, q, conf=0.2) for q in range(90, N)]
+    cues = run(p, stream)
+    assert CueKind.ARRIVED not in [k for _, k, _ in cues]
+    assert [c.text for c in p.finish(50.0)] == ["Navigation ended."]
+
+
+def test_quiet_and_detailed_verbosity():
+    quiet = run(CuePolicy(facts(), PolicySettings(verbosity="quiet")), clean_walk())
+    assert kinds_texts(quiet) == [
+        (CueKind.LANDMARK_REACHED, "Reached main door."),
+        (CueKind.LANDMARK_REACHED, "Reached crossing."),
+        (CueKind.ARRIVED, "Arrived."),
+    ]
+    detailed = run(CuePolicy(facts(), PolicySettings(verbosity="detailed", tick_every_s=3.0)), clean_walk())
+    progress = [t for _, k, t in detailed if k is CueKind.PROGRESS]
+    assert progress[0] == "10 percent of the way. About 90 metres to go."
+    assert len(progress) >= 6
+    assert CueKind.TICK in [k for _, k, _ in detailed]
+    assert ("Reached crossing. No more landmarks.") in [t for _, _, t in detailed]
+
+
+def test_no_distance_says_ahead_and_landmarks_to_go():
+    cues = run(CuePolicy(facts(spacing=None)), clean_walk())
+    texts = [t for _, _, t in cues]
+    assert "Main door ahead." in texts
+    assert "A quarter of the way. 2 landmarks to go." in texts
+
+
+def test_where_am_i_and_repeat():
+    p = CuePolicy(facts())
+    assert [c.text for c in p.where_am_i(0.0)] == ["Position uncertain."]
+    run(p, [on(q, q) for q in range(41)])
+    (c,) = p.where_am_i(40 * DT)
+    assert c.kind is CueKind.WHERE_AM_I
+    assert c.text == ("About 40 percent along. Passed main door. "
+                      "Next crossing, in about 20 metres.")
+    (r,) = p.repeat_last(41 * DT)
+    assert r.text == c.text and r.time == 41 * DT
+    run(p, [off(q) for q in range(41, 50)])
+    assert [c.text for c in p.where_am_i(50 * DT)] == [
+        "Off route. Last known position after main door."]
+
+
+def test_start_off_route_is_announced_after_grace():
+    s = PolicySettings()
+    cues = run(CuePolicy(facts(), s), [off(q) for q in range(20)])
+    assert [(q, t) for q, _, t in cues] == [(s.off_route_frames + s.start_grace_frames - 1,
+                                            "Off route.")]
+
+
+def test_camera_lost_is_urgent_and_resets():
+    p = CuePolicy(facts())
+    run(p, [on(q, q) for q in range(20)])
+    (c,) = p.camera_lost(10.0)
+    assert c.priority is Priority.URGENT and c.earcon == "camera_lost"
+    assert p.position is None
+    assert p.where_am_i(10.5)[0].text == "Position uncertain."
+
+
+def test_route_facts_from_gnss_route_and_bad_input():
+    n = 50
+    # Walking north 1 m per frame: 1 m is 1/111195 degrees of latitude.
+    gnss = [GnssFix(48.0 + i / 111195.0, 11.0) if i % 3 else None for i in range(n)]
+    route = Route(name="r", manifest_sha256="x", codes=np.zeros((n, 4), np.uint8),
+                  timestamps=np.arange(n) * 0.5, landmarks=[Landmark(10, "door", "door")],
+                  gnss=gnss)
+    f = RouteFacts.from_route(route)
+    assert f.length_m == pytest.approx(n - 1 - 1, abs=1.5)  # first/last fix ends at 1/49
+    assert f.distance_m(10, 20) == pytest.approx(10.0, abs=0.5)
+    f2 = RouteFacts.from_route(Route(name="r", manifest_sha256="x",
+                                     codes=np.zeros((n, 4), np.uint8),
+                                     timestamps=np.arange(n) * 0.5), frame_spacing_m=0.8)
+    assert f2.distance_m(0, 10) == pytest.approx(8.0)
+    with pytest.raises(RouteFileError, match="landmark 'gate' at frame 70"):
+        RouteFacts(name="r", n_frames=n, landmarks=(Landmark(70, "gate", "gate"),))
+    with pytest.raises(ConfigError, match="verbosity"):
+        PolicySettings(verbosity="chatty")
