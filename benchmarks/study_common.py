@@ -101,12 +101,16 @@ def gt_for(pair: str):
     return sub.restrict(np.arange(n_db)[sl_db])
 
 
-def run(kind: str, db: np.ndarray, q: np.ndarray, gt, params=None, drop=None) -> dict:
-    """One evaluation through the app's runner; returns the metrics dict plus timing."""
+def run(kind: str, db: np.ndarray, q: np.ndarray, gt, params=None, drop=None, valid=None) -> dict:
+    """One evaluation through the app's runner; returns the metrics dict plus timing.
+
+    ``valid``: optional (db_valid, query_valid) masks of frames the app would skip.
+    """
     from intoer_app.evaluation.runner import run_descriptors
     from intoer_app.match.params import FlowParams
 
-    res = run_descriptors(kind, db, q, params if params is not None else FlowParams(), drop=drop)
+    dbv, qv = valid if valid is not None else (None, None)
+    res = run_descriptors(kind, db, q, params if params is not None else FlowParams(), dbv, qv, drop=drop)
     m = res.metrics(gt)
     m["ms_per_query"] = res.ms_per_query
     return m
@@ -123,3 +127,68 @@ def fmt(v, nd: int = 3) -> str:
 
 if __name__ == "__main__":
     sys.exit("library module; run a benchmarks/study_*.py script")
+
+
+def app_codes(set_name: str, embedder=None, kind: str = "codes"):
+    """The shipped int8 model's uint8 codes (``kind='codes'``) or pre-code floats
+    (``kind='float'``) for a traverse, through the eval descriptor cache; sliced like SETS.
+
+    Returns (rows, valid) where invalid rows are frames the navigation core skips.
+    """
+    from intoer_app.embed.embedder import Embedder
+    from intoer_app.embed.quality import frame_problem
+    from intoer_app.evaluation.descriptors import folder_rows
+
+    emb = embedder or Embedder()
+    folder, sl = SETS[set_name]
+    if kind == "codes":
+        fn = lambda im: None if frame_problem(im) is not None else emb.embed(im)  # noqa: E731
+        mid = emb.manifest_sha256
+    else:
+        fn = lambda im: None if frame_problem(im) is not None else emb.embed_float(im)  # noqa: E731
+        mid = emb.manifest_sha256 + ":float"
+    fr = folder_rows(folder, mid, fn, "embed")
+    return fr.rows[sl], fr.valid[sl]
+
+
+def app_pair(pair: str, embedder=None):
+    """Decoded shipped descriptors for a pair: (db, q, db_valid, q_valid, gt)."""
+    from intoer_app.embed.embedder import Embedder
+
+    emb = embedder or Embedder()
+    db_name, q_name, _ = PAIRS[pair]
+    dbc, dbv = app_codes(db_name, emb)
+    qc, qv = app_codes(q_name, emb)
+    return emb.decode(dbc), emb.decode(qc), dbv, qv, gt_for(pair)
+
+
+def run_app(kind: str, pair_data, params=None, drop=None) -> dict:
+    """Like :func:`run` on ``app_pair`` output (skipped frames handled as in ``intoer eval``)."""
+    from intoer_app.evaluation.runner import run_descriptors
+    from intoer_app.match.params import FlowParams
+
+    db, q, dbv, qv, gt = pair_data
+    res = run_descriptors(kind, db, q, params if params is not None else FlowParams(), dbv, qv, drop)
+    m = res.metrics(gt)
+    m["ms_per_query"] = res.ms_per_query
+    return m
+
+
+def run_fixed_stats(kind: str, db, q, gt, params, mean, std, valid=None) -> dict:
+    """A matcher with given route statistics (used to switch standardization off:
+    mean 0, std 1 and a prior that never fades)."""
+    import time
+
+    from intoer_app.evaluation.runner import _collect, kept_route_frames
+    from intoer_app.match import make_matcher
+
+    dbv, qv = valid if valid is not None else (None, None)
+    kept = kept_route_frames(len(db), dbv)
+    qi = np.arange(len(q)) if qv is None else np.flatnonzero(qv)
+    m = make_matcher(kind, np.asarray(db[kept], np.float32), mean, std, params)
+    t0 = time.perf_counter()
+    res = [m.push(np.asarray(q[i], np.float32)) for i in qi]
+    r = _collect(res, qi, len(q), time.perf_counter() - t0, kept, kind, {})
+    out = r.metrics(gt)
+    out["ms_per_query"] = r.ms_per_query
+    return out

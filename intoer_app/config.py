@@ -48,7 +48,7 @@ def build(cls: type[T], section: str, table: dict[str, dict[str, Any]],
                           f"(known: {', '.join(sorted(names))})")
     try:
         return cls(**values)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, ConfigError) as exc:
         raise ConfigError(f"{source}: bad value in [{section}]: {exc}") from None
 
 

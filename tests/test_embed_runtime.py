@@ -114,7 +114,21 @@ def test_frame_problem_flags_bad_frames_and_passes_good_ones():
     assert "shape" in frame_problem(np.zeros((480, 640), np.uint8))
     assert frame_problem(None) == "no image"
     assert "small" in frame_problem(np.zeros((8, 8, 3), np.uint8))
+    dark = np.zeros((480, 640, 3), np.uint8)
+    dark[::40, ::40] = 90  # a few specks do not make a black frame usable
+    assert "dark" in frame_problem(dark)
     assert frame_problem(scene(5)) is None
+    assert frame_problem(np.clip(scene(5) // 8, 0, 255).astype(np.uint8)) is None  # dim but structured
+
+
+@pytest.mark.dataset
+def test_nordland_tunnel_frames_are_flagged():
+    nordland = DATASETS / "nordland_seqslam_64x32"
+    if not nordland.is_dir():
+        pytest.skip(f"{nordland} absent")
+    # the first summer frames are the listed near-black tunnel frames (mean grey 0.2)
+    flagged = [frame_problem(cv2.imread(str(nordland / "summer" / f"images-{n:05d}.png"))) for n in (10, 20, 30)]
+    assert all(f is not None and "dark" in f for f in flagged)
 
 
 @pytest.mark.dataset

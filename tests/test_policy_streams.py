@@ -187,7 +187,8 @@ def test_quiet_and_detailed_verbosity():
         (CueKind.LANDMARK_REACHED, "Reached crossing."),
         (CueKind.ARRIVED, "Arrived."),
     ]
-    detailed = run(CuePolicy(facts(), PolicySettings(verbosity="detailed", tick_every_s=3.0)), clean_walk())
+    detailed_settings = PolicySettings(verbosity="detailed", tick_every_s=3.0)
+    detailed = run(CuePolicy(facts(), detailed_settings), clean_walk())
     progress = [t for _, k, t in detailed if k is CueKind.PROGRESS]
     assert progress[0] == "10 percent of the way. About 90 metres to go."
     assert len(progress) >= 6
@@ -251,3 +252,22 @@ def test_route_facts_from_gnss_route_and_bad_input():
         RouteFacts(name="r", n_frames=n, landmarks=(Landmark(70, "gate", "gate"),))
     with pytest.raises(ConfigError, match="verbosity"):
         PolicySettings(verbosity="chatty")
+
+
+@pytest.mark.parametrize("n_bad, flips", [(3, False), (4, True)])
+def test_off_route_threshold_is_a_sustained_run(n_bad, flips):
+    stream = clean_walk()
+    for q in range(40, 40 + n_bad):
+        stream[q] = on(q, q, conf=0.3)  # low confidence counts like rejected
+    kinds = [k for _, k, _ in run(CuePolicy(facts()), stream)]
+    assert (CueKind.OFF_ROUTE in kinds) is flips
+    assert (CueKind.BACK_ON_ROUTE in kinds) is flips
+
+
+def test_policy_is_deterministic():
+    stream = clean_walk()
+    stream[40:55] = [off(q) for q in range(40, 55)]
+    p1, p2 = CuePolicy(facts()), CuePolicy(facts())
+    a = [c for m in stream for c in p1.update(m)]
+    b = [c for m in stream for c in p2.update(m)]
+    assert a == b and len(a) > 3

@@ -28,7 +28,7 @@ PROP_RANGE_M = 70.0
 class Layout:
     """Lateral positions (metres, right positive) of the street's long edges."""
 
-    facade_right: float = 2.0
+    facade_right: float = 3.0
     kerb: float = -1.6
     road_far: float = -10.6
     facade_left: float = -13.6

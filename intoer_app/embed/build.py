@@ -33,6 +33,7 @@ import numpy as np
 from intoer_app.embed import code as codes
 from intoer_app.embed.manifest import FORMAT, MANIFEST_NAME, manifest_bytes, sha256_bytes, sha256_file
 from intoer_app.embed.preprocess import IMAGENET_MEAN, IMAGENET_STD, RESIZE_RULE, input_size_hw, to_input
+from intoer_app.embed.quality import frame_problem
 from intoer_app.errors import ModelError
 
 try:
@@ -321,8 +322,11 @@ def calibration_set(calib_dirs: Sequence[Path | str] | None = None, limit: int |
         imgs = _images_in(folder)[::every]
         if not imgs:
             raise ModelError(f"{folder}: calibration folder has no images")
-        paths += imgs
-        desc.append({"folder": name, "every": every, "frames": len(imgs)})
+        usable = [p for p in imgs if _usable(p)]  # the runtime never matches flagged frames
+        paths += usable
+        desc.append({"folder": name, "every": every, "frames": len(usable), "skipped_by_frame_problem": len(imgs) - len(usable)})
+    if not paths and sources:
+        raise ModelError(f"{', '.join(str(s[0]) for s in sources)}: every calibration frame is blank or too dark")
     if not paths:
         raise ModelError(
             f"{datasets_root()}: no calibration frames (datasets absent); pass --calib DIR with real camera frames"
@@ -332,6 +336,15 @@ def calibration_set(calib_dirs: Sequence[Path | str] | None = None, limit: int |
         paths = [paths[i] for i in pick]
         desc.append({"evenly_spaced_subset": len(paths)})
     return CalibSet(tuple(paths), desc)
+
+
+def _usable(path: Path) -> bool:
+    import cv2
+
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise ModelError(f"{path}: calibration image cannot be decoded")
+    return frame_problem(img) is None
 
 
 def _read_input(path: Path, size_hw: tuple[int, int]) -> np.ndarray:
@@ -549,7 +562,7 @@ def render_readme(m: dict, manifest_sha: str) -> str:
     """models/README.md: provenance and checksums, regenerated with every build."""
     src, cut = m["source"], m["cut"]
     calib = "; ".join(
-        f"{d['folder']} (every {d['every']}, {d['frames']} frames)" if "folder" in d else f"evenly spaced subset of {d['evenly_spaced_subset']}"
+        f"{d['folder']} (every {d['every']}, {d['frames']} frames, {d.get('skipped_by_frame_problem', 0)} dark/blank skipped)" if "folder" in d else f"evenly spaced subset of {d['evenly_spaced_subset']}"
         for d in m["calibration"]["sources"]
     )
     shapes = " + ".join("x".join(str(v) for v in s) for s in cut["shapes"])

@@ -19,6 +19,7 @@ from intoer_app.embed.quality import FrameError, frame_problem
 from intoer_app.errors import ModelError
 
 PACKAGE_MODEL_DIR = Path(__file__).resolve().parents[2] / "models"
+BATCH = 16
 
 
 def default_model_dir() -> Path:
@@ -75,9 +76,12 @@ class Embedder:
         """(n, dim) float32 selected network outputs, before the 8-bit code."""
         if len(images_bgr) == 0:
             return np.zeros((0, self.dim), np.float32)
-        batch = np.stack([self._prepare(im) for im in images_bgr])
-        out = self._session.run([self._output_name], {self._input_name: batch})[0]
-        return np.ascontiguousarray(out[:, self._indices], dtype=np.float32)
+        rows = []
+        for start in range(0, len(images_bgr), BATCH):  # bounded memory for long traverses
+            batch = np.stack([self._prepare(im) for im in images_bgr[start : start + BATCH]])
+            out = self._session.run([self._output_name], {self._input_name: batch})[0]
+            rows.append(out[:, self._indices])
+        return np.ascontiguousarray(np.concatenate(rows), dtype=np.float32)
 
     def embed_float(self, image_bgr: np.ndarray) -> np.ndarray:
         """(dim,) float32 selected values of one frame, before coding."""

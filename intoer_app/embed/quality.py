@@ -13,6 +13,7 @@ from intoer_app.errors import CaptureError
 
 MIN_SIDE = 16  # px; smaller frames hold no usable structure
 MIN_STD = 2.0  # grey-level std (0..255) below which a frame is treated as blank
+MIN_MEAN = 4.0  # grey-level mean below which a frame is black but for a few specks (tunnel, night)
 
 
 class FrameError(CaptureError):
@@ -41,6 +42,9 @@ def frame_problem(image: object) -> str | None:
     sample = image[::step, ::step].astype(np.float32)
     if float(sample.max()) == 0.0:
         return "all-black frame (camera not delivering or lens covered)"
-    if float(sample.mean(axis=2).std()) < MIN_STD:
+    grey = sample.mean(axis=2)
+    if float(grey.mean()) < MIN_MEAN:
+        return "too dark to match (mean grey level under 4 of 255)"
+    if float(grey.std()) < MIN_STD:
         return "near-constant frame (lens covered, glare or dark)"
     return None

@@ -11,6 +11,7 @@ import logging
 import queue
 import threading
 import time
+from dataclasses import dataclass
 from typing import Callable
 
 import serial
@@ -20,6 +21,16 @@ from intoer_app.capture.reconnect import Backoff, CameraEvent
 from intoer_app.gnss.nmea import LineAssembler, NmeaCounters, NmeaDecoder
 
 log = logging.getLogger(__name__)
+
+@dataclass(frozen=True)
+class GnssSettings:
+    """TOML table ``[gnss]``: ``port`` empty = no receiver (e.g. /dev/ttyACM0, or a
+    /dev/serial/by-id/... link, which survives replugging into another USB socket)."""
+
+    port: str = ""
+    baudrate: int = 9600
+    max_age_s: float = 5.0
+
 
 GNSS_LOST = "gnss_lost"
 GNSS_BACK = "gnss_back"

@@ -12,12 +12,26 @@ import queue
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from typing import Iterator, TextIO
 
 from intoer_app.errors import ConfigError
-from intoer_app.inputs.buttons import DOUBLE, DOWN, LONG, SHORT, UP, ButtonEvent, PressDecoder
+from intoer_app.inputs.buttons import (DEFAULT_LABELS, DOUBLE, DOWN, LONG, SHORT, UP, ButtonEvent,
+                                       PressDecoder)
 
 log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ButtonSettings:
+    """TOML table ``[buttons]``: ``source`` as for ``open_buttons``; ``labels`` are the
+    landmark labels stepped through by repeated presses while recording."""
+
+    source: str = "none"
+    long_s: float = 0.8
+    double_s: float = 0.35
+    label_window_s: float = 3.0
+    labels: tuple[str, ...] = DEFAULT_LABELS
 
 
 class ButtonSource:

@@ -62,6 +62,23 @@ def integer_costs(
     return m, np.ascontiguousarray(h)
 
 
+def _step_costs(step_cost: np.ndarray | None, k_plus_1: int, scale: int) -> np.ndarray:
+    """Integer per-step edge costs, length k+1 (zeros when none are given)."""
+    if step_cost is None:
+        return np.zeros(k_plus_1, np.int64)
+    sc = np.asarray(step_cost, np.float64)
+    if sc.shape != (k_plus_1,):
+        raise FlowError(f"flow graph: step_cost needs {k_plus_1} values, got shape {sc.shape}")
+    return np.rint(sc * scale).astype(np.int64)
+
+
+def motion_step_cost(k_plus_1: int, penalty: float) -> np.ndarray:
+    """``penalty * |s - 1|``: walking on at the recording's pace is free, standing still
+    or skipping frames costs a little, so near-ties along the route go to the steady walk
+    instead of a path that stalls on one look-alike frame."""
+    return penalty * np.abs(np.arange(k_plus_1) - 1.0)
+
+
 def _node_ids(t: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     base = 2 + 2 * np.arange(t * n, dtype=np.int64).reshape(t, n)
     return base, base + 1  # matching, hidden; 0 = source, 1 = sink
@@ -73,9 +90,14 @@ def solve_ortools(
     k_plus_1: int = 4,
     f: int = 1,
     scale: int = 1000,
+    step_cost: np.ndarray | None = None,
 ) -> FlowPath:
-    """Build the graph (vectorized) and solve it with OR-Tools; see the module doc."""
+    """Build the graph (vectorized) and solve it with OR-Tools; see the module doc.
+
+    ``step_cost[s]`` (optional, distance units) is added to every edge from row i to row
+    i+1 that advances s route frames (a motion prior; all zeros = the paper's graph)."""
     mi, hi = integer_costs(match_cost, hidden_cost, scale)
+    sc = _step_costs(step_cost, k_plus_1, scale)
     t, n = mi.shape
     if t == 0 or n == 0:
         raise FlowError("flow graph: empty cost matrix")
@@ -98,14 +120,15 @@ def solve_ortools(
     for s in range(min(k_plus_1, n)):
         a, b = slice(0, n - s), slice(s, n)  # column j -> j + s
         src_h, dst_h = hid[:-1, a], hid[1:, b]
-        add(src_h.ravel(), dst_h.ravel(), f + 1, hc[1:, b].ravel())
+        mcs, hcs = mc[1:, b].ravel() + sc[s], hc[1:, b].ravel() + sc[s]
+        add(src_h.ravel(), dst_h.ravel(), f + 1, hcs)
         km_src, km_dst = keep[:-1, a], keep[1:, b]
         sel = km_dst.ravel()
-        add(src_h.ravel()[sel], mid[1:, b].ravel()[sel], 1, mc[1:, b].ravel()[sel])
+        add(src_h.ravel()[sel], mid[1:, b].ravel()[sel], 1, mcs[sel])
         sel = km_src.ravel()
-        add(mid[:-1, a].ravel()[sel], dst_h.ravel()[sel], 1, hc[1:, b].ravel()[sel])
+        add(mid[:-1, a].ravel()[sel], dst_h.ravel()[sel], 1, hcs[sel])
         sel = (km_src & km_dst).ravel()
-        add(mid[:-1, a].ravel()[sel], mid[1:, b].ravel()[sel], 1, mc[1:, b].ravel()[sel])
+        add(mid[:-1, a].ravel()[sel], mid[1:, b].ravel()[sel], 1, mcs[sel])
     add(hid[-1], np.ones(n, np.int64), 1, np.zeros(n, np.int64))
     kl = np.flatnonzero(keep[-1])
     add(mid[-1, kl], np.ones(kl.size, np.int64), 1, np.zeros(kl.size, np.int64))
@@ -132,7 +155,9 @@ def solve_ortools(
         raise FlowError(f"flow graph ({t}x{n}): solution does not cross every row")
     columns, matched = cols[pick], ~hidden[pick]
     total = int(np.where(matched, mi[np.arange(t), columns], hi[np.arange(t), columns]).sum())
-    if f > 1:
+    if f == 1:
+        total += int(sc[np.diff(columns)].sum())
+    else:
         total = int(solver.optimal_cost() + f * int(shift.sum()))
     return FlowPath(columns=columns.astype(np.int64), matched=matched, cost=total)
 
@@ -147,15 +172,15 @@ class DPResult:
     path: FlowPath
 
 
-def _left_window_min(b: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
-    """For each j: min over b[j-s], 0 <= s < width, j-s >= 0, and the argmin column."""
+def _left_window_min(b: np.ndarray, sc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each j: min over b[j-s] + sc[s], 0 <= s < len(sc), j-s >= 0, and its column."""
     big = np.iinfo(np.int64).max // 4
     n = b.size
-    best = b.copy()
+    best = np.minimum(b + sc[0], big)
     arg = np.arange(n)
-    for s in range(1, min(width, n)):
+    for s in range(1, min(sc.size, n)):
         cand = np.full(n, big, np.int64)
-        cand[s:] = b[:-s]
+        cand[s:] = np.minimum(b[:-s] + sc[s], big)
         better = cand < best
         best = np.where(better, cand, best)
         arg = np.where(better, np.arange(n) - s, arg)
@@ -163,10 +188,12 @@ def _left_window_min(b: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]
 
 
 def solve_dp(
-    match_cost: np.ndarray, hidden_cost: float | np.ndarray, k_plus_1: int = 4, scale: int = 1000
+    match_cost: np.ndarray, hidden_cost: float | np.ndarray, k_plus_1: int = 4, scale: int = 1000,
+    step_cost: np.ndarray | None = None,
 ) -> DPResult:
     """The f = 1 optimum of the same graph (same integer costs, same pruning rule)."""
     mi, hi = integer_costs(match_cost, hidden_cost, scale)
+    sc = _step_costs(step_cost, k_plus_1, scale)
     t, n = mi.shape
     if t == 0 or n == 0:
         raise FlowError("flow graph: empty cost matrix")
@@ -178,7 +205,7 @@ def solve_dp(
     best_m[0], best_h[0] = mi_eff[0], hi[0]
     for i in range(1, t):
         prev = np.minimum(best_m[i - 1], best_h[i - 1])
-        pmin, parg = _left_window_min(prev, k_plus_1)
+        pmin, parg = _left_window_min(prev, sc)
         best_m[i] = np.minimum(mi_eff[i] + pmin, big)
         best_h[i] = hi[i] + pmin
         back[i] = parg

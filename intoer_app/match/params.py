@@ -27,6 +27,9 @@ class FlowParams:
     ``c``: cost of entering a hidden (off-route) node, in the same units, or ``"auto"``
         to derive it from the route itself (``match/hidden_cost.py``).
     ``k_plus_1``: children per node, i.e. the route may advance 0..k frames per query frame.
+    ``step_penalty``: extra edge cost ``penalty * |s - 1|`` for a step of s route frames
+        per query frame (0 = the paper's graph). A gentle motion prior: on Gardens Point,
+        the corridor and Nordland it cut near-miss errors (index off by 3) in every set.
     ``f``: units of flow (the paper uses 1; 1 gives a single path).
     ``window``: query frames in the online sliding window.
     ``prior_frames``: weight, in pseudo-frames, of the route's own statistics used as the
@@ -42,6 +45,7 @@ class FlowParams:
 
     c: float | Literal["auto"] = "auto"
     k_plus_1: int = 4
+    step_penalty: float = 0.02
     f: int = 1
     window: int = 10
     prior_frames: float = 10.0
@@ -53,6 +57,8 @@ class FlowParams:
     def __post_init__(self) -> None:
         if self.k_plus_1 < 1:
             raise ConfigError(f"match params: k_plus_1 must be >= 1, got {self.k_plus_1}")
+        if self.step_penalty < 0:
+            raise ConfigError(f"match params: step_penalty must be >= 0, got {self.step_penalty}")
         if self.f < 1:
             raise ConfigError(f"match params: f must be >= 1, got {self.f}")
         if self.window < 1:
@@ -67,6 +73,12 @@ class FlowParams:
             raise ConfigError("match params: solver 'dp' needs f == 1")
         if self.scale < 1:
             raise ConfigError(f"match params: scale must be >= 1, got {self.scale}")
+
+    def step_cost(self):
+        """Per-step edge costs (k+1,) for the flow graph."""
+        from intoer_app.match.flow import motion_step_cost
+
+        return motion_step_cost(self.k_plus_1, self.step_penalty)
 
     def with_(self, **changes: object) -> "FlowParams":
         """A copy with some fields changed (validated again)."""

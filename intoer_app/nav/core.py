@@ -16,7 +16,7 @@ import numpy as np
 from intoer_app.capture.frame import Frame
 from intoer_app.embed.quality import frame_problem
 from intoer_app.match.result import MatchResult
-from intoer_app.speak.cue import Cue, CueKind, Priority
+from intoer_app.speak.cue import Cue
 
 log = logging.getLogger(__name__)
 
@@ -85,14 +85,12 @@ class NavigationCore:
     def on_camera_event(self, kind: str, t: float) -> list[Cue]:
         """Camera lost/back: tell the user, and re-acquire position from scratch after."""
         if kind == "camera_lost":
-            return [Cue(CueKind.CAMERA_LOST, "Camera lost.", Priority.URGENT,
-                        earcon="camera_lost", time=t)]
+            return list(self.policy.camera_lost(t))
         if kind == "camera_back":
             reset = getattr(self.matcher, "reset", None)
             if reset is not None:
                 reset()
-            return [Cue(CueKind.CAMERA_BACK, "Camera back. Finding your position.",
-                        Priority.HIGH, time=t)]
+            return list(self.policy.camera_back(t))
         raise ValueError(f"unknown camera event {kind!r}")
 
     def finish(self, t: float) -> list[Cue]:

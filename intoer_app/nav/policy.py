@@ -62,7 +62,8 @@ class PolicySettings:
     # (announced on the 5th, within 10 frames of rejoining).
     back_on_frames: int = 5
     # Per query frame, how far the route index may step back / forward and still be
-    # consistent (walking up to ``max_step_forward`` times faster than recorded).
+    # consistent. Forward 4 = walking up to 4x faster than recorded when the walk is
+    # processed at the recording's frame rate; raise it if queries are sparser.
     max_step_back: int = 3
     max_step_forward: int = 4
     # Position = median of the last ``position_window`` confident matches.
@@ -124,7 +125,8 @@ class RouteFacts:
 
     def __post_init__(self) -> None:
         if self.n_frames < 2:
-            raise RouteFileError(f"route {self.name!r}: needs at least 2 frames, has {self.n_frames}")
+            raise RouteFileError(f"route {self.name!r}: needs at least 2 frames, "
+                                 f"has {self.n_frames}")
         for lm in self.landmarks:
             if not 0 <= lm.frame_index < self.n_frames:
                 raise RouteFileError(f"route {self.name!r}: landmark {lm.label!r} at frame "
@@ -288,7 +290,7 @@ class CuePolicy:
         mem = self._m
         fresh = (mem.last_confident_t is not None
                  and t - mem.last_confident_t <= self.settings.position_fresh_s)
-        if mem.state is _State.ON and fresh and mem.bad_run < 2 and mem.pos is not None:
+        if mem.state is _State.ON and fresh and sum(mem.bad_hist) < 2 and mem.pos is not None:
             text = self._position_words(mem.pos)
         elif mem.state is _State.OFF:
             last = self._last_passed_label()
@@ -490,7 +492,8 @@ class CuePolicy:
         if not mem.window:
             return None
         t_end = mem.window[-1].t
-        pts = [(o.t, o.route_index) for o in mem.window if t_end - o.t <= self.settings.pace_window_s]
+        pts = [(o.t, o.route_index) for o in mem.window
+               if t_end - o.t <= self.settings.pace_window_s]
         if len(pts) < 3:
             return None
         ts = np.array([p[0] for p in pts])

@@ -8,8 +8,9 @@ pyttsx3, so a restart is quick.
 Protocol over a ``multiprocessing`` pipe: the worker first sends
 ``("ready", ok, info)``; then answers each ``(req_id, op, arg)`` with
 ``(req_id, ok, payload)``. ``op`` is ``"render"`` (payload: ``(sample_rate, pcm_bytes,
-backend)`` or an error string), ``"sleep"`` (diagnostic: sleeps ``arg`` seconds, used to
-prove the watchdog replaces a worker that stops answering) or ``"ping"``. ``None`` ends it.
+backend, note)`` or an error string; ``note`` says why pyttsx3 was not used),
+``"sleep"`` (diagnostic: sleeps ``arg`` seconds, used to prove the watchdog replaces a
+worker that stops answering) or ``"ping"``. ``None`` ends it.
 """
 
 from __future__ import annotations
@@ -82,9 +83,14 @@ def main(conn, cfg: dict) -> None:
             if backend == "pyttsx3":
                 conn.send(("ready", False, info))
                 return
-    conn.send(("ready", True, info))
     tmpdir = tempfile.mkdtemp(prefix="intoer-tts-")
     path = os.path.join(tmpdir, "utterance.wav")
+    if tts is not None:
+        try:  # warm up: loads the voice before the first real cue
+            tts.render("ready", path)
+        except Exception:  # noqa: BLE001 - the first render may fail; requests retry
+            pass
+    conn.send(("ready", True, info))
     try:
         while True:
             try:
@@ -102,16 +108,19 @@ def main(conn, cfg: dict) -> None:
             elif op == "render":
                 errors = []
                 result = None
-                if tts is not None:
+                for _ in range(2 if tts is not None else 0):
+                    # pyttsx3 now and then writes nothing (seen on a fresh worker's first
+                    # utterance); one retry is cheap, synthesis takes a few ms.
                     try:
                         sr, pcm = tts.render(arg, path)
-                        result = (sr, pcm, "pyttsx3")
+                        result = (sr, pcm, "pyttsx3", "; ".join(errors))
+                        break
                     except Exception as exc:  # noqa: BLE001
                         errors.append(f"pyttsx3: {exc}")
                 if result is None and backend in ("espeak-ng", "auto"):
                     try:
                         sr, pcm = _espeak_cli(cfg, arg, path)
-                        result = (sr, pcm, "espeak-ng")
+                        result = (sr, pcm, "espeak-ng", "; ".join(errors))
                     except Exception as exc:  # noqa: BLE001
                         errors.append(f"espeak-ng: {exc}")
                 conn.send((req_id, True, result) if result else (req_id, False, "; ".join(errors)))

@@ -23,8 +23,8 @@ _DESIGNS: dict[str, list[tuple[float, float, float, tuple[float, ...], float]]] 
     "off_route": [(0.0, 0.16, 698.5, (1.0, 0.0, 0.35, 0.0, 0.15), 2.0),
                   (0.19, 0.24, 523.3, (1.0, 0.0, 0.35, 0.0, 0.15), 2.0)],
     # Rising fifth, pure: all good again.
-    "back_on_route": [(0.0, 0.12, 523.3, (1.0, 0.2), 3.0),
-                      (0.15, 0.18, 784.0, (1.0, 0.2), 3.0)],
+    "back_on_route": [(0.0, 0.12, 587.3, (1.0, 0.2), 3.0),
+                      (0.15, 0.18, 880.0, (1.0, 0.2), 3.0)],
     # Bell-like single strike: a landmark.
     "landmark": [(0.0, 0.30, 987.8, (1.0, 0.5, 0.0, 0.25), 9.0)],
     # Rising major arpeggio: the end of the route.

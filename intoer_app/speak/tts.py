@@ -20,36 +20,11 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from intoer_app.errors import ConfigError
+from intoer_app.speak.settings import TtsSettings
+
+__all__ = ["Speech", "SpeechWorker", "TtsSettings"]
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class TtsSettings:
-    """Speech settings (TOML table ``[tts]``)."""
-
-    backend: str = "auto"  # auto (pyttsx3, else espeak-ng -w) | pyttsx3 | espeak-ng
-    rate: int = 165  # words per minute; a little slower than espeak's 175 default
-    voice: str | None = None  # espeak voice name/id, e.g. "en-gb"; None = system default
-    volume: float = 0.8  # 0..1 of the safe peak (speech peaks at PEAK_DBFS * volume)
-    timeout_s: float = 5.0  # a render that takes longer means the worker hangs
-    start_timeout_s: float = 20.0  # spawn + imports on a slow, busy CPU
-    espeak_path: str = "espeak-ng"
-    driver: str = "espeak"  # pyttsx3 driver name
-    sample_rate: int = 22050  # output rate; other synthesizer rates are resampled
-    cache_size: int = 64  # rendered phrases kept (cues repeat a lot)
-
-    def __post_init__(self) -> None:
-        if self.backend not in ("auto", "pyttsx3", "espeak-ng"):
-            raise ConfigError(f"tts: backend must be auto, pyttsx3 or espeak-ng, "
-                              f"not {self.backend!r}")
-        if not 0.0 <= self.volume <= 1.0:
-            raise ConfigError(f"tts: volume {self.volume} not in [0, 1]")
-        if not 60 <= self.rate <= 450:
-            raise ConfigError(f"tts: rate {self.rate} words/min not in 60..450")
-        if self.timeout_s <= 0 or self.start_timeout_s <= 0:
-            raise ConfigError("tts: timeouts must be > 0 s")
 
 
 @dataclass(frozen=True)
@@ -185,11 +160,11 @@ class SpeechWorker:
                 self._warn_once("render:" + str(payload)[:60],
                                 f"speech failed for {text!r}: {payload}")
                 return None
-            sr, pcm, backend = payload
+            sr, pcm, backend, note = payload
             speech = Speech(self._condition(np.frombuffer(pcm, dtype="<i2"), sr),
                             self.settings.sample_rate, backend)
             if backend != "pyttsx3" and self.settings.backend == "auto":
-                self._warn_once("fallback", "pyttsx3 failed; speaking through espeak-ng -w")
+                self._warn_once("fallback", f"{note}; speaking through espeak-ng -w")
             if len(self._cache) >= self.settings.cache_size:
                 self._cache.pop(next(iter(self._cache)))
             self._cache[text] = speech

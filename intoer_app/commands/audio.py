@@ -1,0 +1,81 @@
+"""Where a command's cues go: the sound device, a WAV + timeline, or nowhere.
+
+Every cue is also printed as one line to stdout, so a sighted helper or a log sees what
+the user heard.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+from pathlib import Path
+from typing import Iterator
+
+from intoer_app.config import build
+from intoer_app.speak.cue import Cue
+from intoer_app.speak.settings import AudioSettings
+
+
+def add_audio_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--audio", choices=["device", "wav", "none"], default=None,
+                   help="device = speak through the sound device (default; falls back to a WAV "
+                        "if there is none), wav = write --wav-out/cues.wav + timeline.csv, none = text only")
+    p.add_argument("--wav-out", type=Path, default=None,
+                   help="folder for cues.wav and timeline.csv (implies --audio wav)")
+    p.add_argument("--quiet-stdout", action="store_true", help="do not print cues to stdout")
+
+
+class _Printer:
+    def __init__(self, engine, echo: bool) -> None:
+        self.engine = engine
+        self.echo = echo
+
+    def say(self, cue: Cue) -> None:
+        if self.echo:
+            print(f"[{cue.time:8.2f}s] {cue.kind.value:16s} {cue.text}", file=sys.stdout, flush=True)
+        if self.engine is not None:
+            self.engine.say(cue)
+
+
+def audio_settings(table: dict, source: str = "settings") -> AudioSettings:
+    return build(AudioSettings, "audio", table, source=source)
+
+
+@contextlib.contextmanager
+def open_audio(args: argparse.Namespace, table: dict) -> Iterator[_Printer]:
+    """Audio output chosen by ``--audio`` / ``--wav-out``; closes (drains) on exit."""
+    from intoer_app.speak.engine import AudioEngine, open_engine
+    from intoer_app.speak.sinks import WavTimelineSink
+
+    settings = audio_settings(table, str(getattr(args, "config", None) or "settings"))
+    mode = args.audio or ("wav" if args.wav_out else "device")
+    engine = None
+    if mode == "wav":
+        out = args.wav_out or Path("out")
+        # Replays run faster than real time: place cues at their stream time.
+        engine = AudioEngine(WavTimelineSink.in_dir(out, settings.sample_rate), settings,
+                             virtual_clock=True).start()
+    elif mode == "device":
+        engine = open_engine(settings, fallback_dir=args.wav_out or Path("out"))
+    printer = _Printer(engine, not getattr(args, "quiet_stdout", False))
+    try:
+        yield printer
+    finally:
+        if engine is not None:
+            engine.close()
+
+
+@contextlib.contextmanager
+def wav_audio(out: Path, table: dict) -> Iterator[_Printer]:
+    """cues.wav + timeline.csv in ``out`` on a virtual clock (demo, replays)."""
+    from intoer_app.speak.engine import AudioEngine
+    from intoer_app.speak.sinks import WavTimelineSink
+
+    settings = audio_settings(table)
+    engine = AudioEngine(WavTimelineSink.in_dir(out, settings.sample_rate), settings,
+                         virtual_clock=True).start()
+    try:
+        yield _Printer(engine, echo=False)
+    finally:
+        engine.close()

@@ -1,0 +1,113 @@
+"""`intoer demo`: record a route and navigate it end to end, with no camera or dataset.
+
+By default it uses the project's own deterministic synthetic street walk (the project
+may not ship third-party images); with ``--db/--query`` it runs the same steps on real
+image folders such as those in ``../shared/datasets``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import shutil
+from pathlib import Path
+
+from intoer_app.capture.camera import frames
+from intoer_app.capture.replay import ImageFolderCamera
+from intoer_app.commands.common import (add_config_flag, add_match_flags, add_model_flag,
+                                        match_params, policy_settings, settings_table)
+from intoer_app.embed.embedder import Embedder
+from intoer_app.errors import ConfigError
+from intoer_app.nav.assemble import build_pipeline
+from intoer_app.nav.walk import run_walk
+from intoer_app.route.landmarks import read_landmarks
+from intoer_app.route.recorder import record_route
+from intoer_app.speak.cue import CueKind
+
+log = logging.getLogger(__name__)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="record + navigate a walk end to end and write cues.wav",
+                       description="Record the first traverse, navigate the second, and write "
+                                   "DIR/cues.wav, DIR/timeline.csv and DIR/summary.json. Without "
+                                   "--db/--query it uses the built-in synthetic street walk.")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--db", type=Path, default=None, help="image folder of the recorded walk")
+    p.add_argument("--query", type=Path, default=None, help="image folder of the later walk")
+    p.add_argument("--gt", type=Path, default=None,
+                   help="ground truth CSV query_index,db_index_lo,db_index_hi (-1 = off route)")
+    p.add_argument("--landmarks", type=Path, default=None, help="landmarks file for --db")
+    p.add_argument("--fps", type=float, default=None, help="frame rate of the image folders (default: walk's own, or 2)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the synthetic walk")
+    p.add_argument("--verbosity", choices=["quiet", "normal", "detailed"], default=None)
+    add_match_flags(p)
+    add_model_flag(p)
+    add_config_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    summary = run_demo(args)
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+def _prepare_inputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None, Path | None, float, str]:
+    out: Path = args.out
+    if args.db or args.query:
+        if not (args.db and args.query):
+            raise ConfigError("demo: --db and --query go together")
+        return args.db, args.query, args.gt, args.landmarks, args.fps or 2.0, "folders"
+    from intoer_app.demo.synthetic import generate_walk
+    walk = generate_walk(seed=args.seed)
+    frames_dir = out / "frames"
+    if frames_dir.exists():
+        shutil.rmtree(frames_dir)
+    db_dir, q_dir = walk.write_folders(frames_dir)
+    gt = out / "ground_truth.csv"
+    walk.write_gt_csv(gt)
+    lm = out / "landmarks.txt"
+    lm.write_text("frame_index,kind,label\n" + "".join(
+        f"{i},{kind},{label}\n" for i, kind, label in walk.landmarks), encoding="utf-8")
+    return db_dir, q_dir, gt, lm, args.fps or walk.fps, f"synthetic(seed={args.seed})"
+
+
+def run_demo(args: argparse.Namespace) -> dict:
+    from intoer_app.commands.audio import wav_audio
+    from intoer_app.evaluation.metrics import evaluate, load_gt
+
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    table = settings_table(args)
+    db_dir, q_dir, gt_path, lm_path, fps, source = _prepare_inputs(args)
+    embedder = Embedder(args.model_dir)
+    route_path = out / "route.sqlite"
+    for p in (route_path, Path(f"{route_path}-wal"), Path(f"{route_path}-shm")):
+        p.unlink(missing_ok=True)
+    landmarks = read_landmarks(lm_path) if lm_path else []
+    rec = record_route(frames(ImageFolderCamera(db_dir, fps=fps)), embedder, route_path,
+                       camera=f"folder:{db_dir}", landmarks=landmarks, name="demo route")
+    pipe = build_pipeline(route_path, matcher=args.matcher, params=match_params(args, table),
+                          policy=policy_settings(args, table), embedder=embedder)
+    with wav_audio(out, table) as audio:
+        walk = run_walk(frames(ImageFolderCamera(q_dir, fps=fps)), pipe.core, say=audio.say)
+    pred = walk.predicted_indices()
+    summary: dict = {
+        "source": source, "route_frames": rec["frames"], "frames": len(pred),
+        "matched": sum(p >= 0 for p in pred), "off_route_frames_detected": sum(p < 0 for p in pred),
+        "cues": [{"time": round(c.time, 2), "kind": c.kind.value, "text": c.text} for c in walk.cues],
+        "off_route_announced": any(c.kind == CueKind.OFF_ROUTE for c in walk.cues),
+        "outputs": {"wav": str(out / "cues.wav"), "timeline": str(out / "timeline.csv"),
+                    "route": str(route_path)},
+    }
+    if gt_path:
+        m = evaluate(pred, load_gt(gt_path))
+        gt = load_gt(gt_path)
+        summary.update({k: m[k] for k in ("precision", "recall", "f1")})
+        summary["off_route_frames_true"] = int((~gt.has_match).sum())
+        summary["off_route_frames_caught"] = int(sum(
+            1 for p, h in zip(pred, gt.has_match) if p < 0 and not h))
+    (out / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
+    return summary

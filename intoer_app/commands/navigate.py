@@ -1,0 +1,64 @@
+"""`intoer navigate`: walk a recorded route again and hear where you are."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from pathlib import Path
+
+from intoer_app.capture.camera import frames, open_camera
+from intoer_app.commands.common import (add_camera_flags, add_config_flag, add_match_flags,
+                                        add_model_flag, camera_options, match_params,
+                                        policy_settings, settings_table)
+from intoer_app.nav.assemble import build_pipeline
+from intoer_app.nav.walk import WalkLog, run_walk
+from intoer_app.commands.audio import add_audio_flags, open_audio
+
+log = logging.getLogger(__name__)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("navigate", help="navigate a recorded route with audio cues",
+                       description="Localize every frame against a recorded route and speak cues: "
+                                   "progress, landmarks ahead and reached, off route, back on route, arrived.")
+    p.add_argument("--route", type=Path, required=True, help="route file made by `intoer record`")
+    add_camera_flags(p)
+    add_match_flags(p)
+    p.add_argument("--verbosity", choices=["quiet", "normal", "detailed"], default=None,
+                   help="how much is said (default normal)")
+    add_audio_flags(p)
+    p.add_argument("--positions", type=Path, default=None,
+                   help="write per-frame positions (CSV: frame,route_index,confidence)")
+    add_model_flag(p)
+    add_config_flag(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    table = settings_table(args)
+    pipe = build_pipeline(args.route, model_dir=args.model_dir, matcher=args.matcher,
+                          params=match_params(args, table), policy=policy_settings(args, table))
+    camera = open_camera(args.camera, **camera_options(args, table))
+    with open_audio(args, table) as audio:
+        walk = run_walk(frames(camera), pipe.core, say=audio.say)
+    if args.positions:
+        write_positions(walk, args.positions)
+    print(json.dumps(summarize(walk)))
+    return 0
+
+
+def summarize(walk: WalkLog) -> dict:
+    pred = walk.predicted_indices()
+    return {"frames": len(pred), "matched": sum(p >= 0 for p in pred),
+            "off_route_frames": sum(p < 0 for p in pred), "cues": len(walk.cues)}
+
+
+def write_positions(walk: WalkLog, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", encoding="utf-8") as fh:
+        fh.write("frame,timestamp,route_index,confidence\n")
+        for s in walk.steps:
+            idx = "" if s.match is None or s.match.route_index is None else s.match.route_index
+            conf = "" if s.match is None else f"{s.match.confidence:.3f}"
+            fh.write(f"{s.seq},{s.timestamp:.3f},{idx},{conf}\n")

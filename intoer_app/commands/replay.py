@@ -1,0 +1,103 @@
+"""`intoer replay SESSION`: re-run navigation on a recorded session, deterministically.
+
+The session's manifest names the route file, the model and every setting the live run
+used; the same frames, events and settings go through the same core, and the result is
+compared row by row with what the live run wrote.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from intoer_app.capture.session import (CUES_HEADER, POSITIONS_HEADER, cue_row, position_row,
+                                        read_csv_rows, write_csv)
+from intoer_app.capture.session_camera import SessionCamera
+from intoer_app.errors import CaptureError, ModelError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("replay", help="replay a recorded session through the navigation core",
+                       description="Run the navigation core on a session folder written by "
+                                   "`intoer navigate --session-out` and check that it gives the "
+                                   "same cues and positions as the live run.")
+    p.add_argument("session", type=Path, help="session folder (with manifest.json)")
+    p.add_argument("--out", type=Path, default=None,
+                   help="folder for the replay's cues.csv, positions.csv and replay.json")
+    p.add_argument("--route", type=Path, default=None,
+                   help="route file (default: the one named in the session manifest)")
+    p.add_argument("--model-dir", type=Path, default=None,
+                   help="model folder (default: the bundled one; must match the session's model)")
+    p.add_argument("--paced", action="store_true", help="replay at the recorded rate")
+    p.set_defaults(func=run)
+
+
+def resolve_route(session: Path, manifest: dict, override: Path | None) -> Path:
+    if override is not None:
+        return override
+    name = manifest.get("route_file")
+    if not name:
+        raise CaptureError(f"{session}/manifest.json: no route_file; pass --route")
+    path = Path(name)
+    if not path.exists() and (session / path.name).exists():
+        path = session / path.name  # session copied together with its route
+    return path
+
+
+def build_core(session: Path, manifest: dict, route: Path | None = None,
+               model_dir: Path | None = None):
+    """The navigation core exactly as the live run configured it (from the manifest)."""
+    from intoer_app.match.params import FlowParams
+    from intoer_app.nav.assemble import build_pipeline
+    from intoer_app.nav.policy import PolicySettings
+
+    settings = manifest.get("settings", {})
+    model_dir = model_dir or (Path(settings["model_dir"]) if settings.get("model_dir") else None)
+    pipe = build_pipeline(resolve_route(session, manifest, route), model_dir=model_dir,
+                          matcher=settings.get("matcher", "online"),
+                          params=FlowParams(**settings.get("match", {})),
+                          policy=PolicySettings(**settings.get("policy", {})),
+                          frame_spacing_m=settings.get("frame_spacing_m"))
+    want = manifest.get("model_manifest_sha256")
+    if want and want != pipe.embedder.manifest_sha256:
+        raise ModelError(f"{session}: recorded with model {want[:12]}, but the model in use is "
+                         f"{pipe.embedder.manifest_sha256[:12]}; pass --model-dir")
+    return pipe.core
+
+
+def compare(session: Path, cue_rows: list[list[str]], pos_rows: list[list[str]]) -> dict:
+    """Row-by-row comparison with the live run's cues.csv/positions.csv."""
+    result = {}
+    for name, rows in (("cues", cue_rows), ("positions", pos_rows)):
+        live = read_csv_rows(session / f"{name}.csv")
+        diff = next((i for i, (a, b) in enumerate(zip(live, rows)) if a != b), None)
+        if diff is None and len(live) != len(rows):
+            diff = min(len(live), len(rows))
+        result[name] = {"live": len(live), "replay": len(rows), "identical": diff is None,
+                        "first_difference": diff}
+    return result
+
+
+def run(args: argparse.Namespace) -> int:
+    from intoer_app.nav.realtime import replay_session
+
+    camera = SessionCamera(args.session, paced=args.paced)
+    manifest = camera.manifest
+    if manifest.get("kind") != "navigate" and args.route is None:
+        raise CaptureError(f"{args.session}: a {manifest.get('kind')} session has no route to "
+                           "navigate; pass --route")
+    core = build_core(args.session, manifest, args.route, args.model_dir)
+    log = replay_session(camera, core)
+    cue_rows = [cue_row(c) for c in log.cues]
+    pos_rows = [position_row(seq, m) for seq, m in log.positions]
+    result = {"session": str(args.session), "frames": log.frames, "cues": len(cue_rows),
+              "compare": compare(args.session, cue_rows, pos_rows)}
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        write_csv(args.out / "cues.csv", CUES_HEADER, cue_rows)
+        write_csv(args.out / "positions.csv", POSITIONS_HEADER, pos_rows)
+        (args.out / "replay.json").write_text(json.dumps(result, indent=2) + "\n")
+    print(json.dumps(result))
+    same = all(v["identical"] for v in result["compare"].values() if v["live"])
+    return 0 if same else 1

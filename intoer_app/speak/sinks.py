@@ -1,0 +1,213 @@
+"""Where the arbiter's audio goes: the ALSA device through ``aplay``, or a WAV + timeline.
+
+One small interface (``Sink``): ``play`` starts a sound at a time on the engine's clock,
+``stop`` cuts it (pre-emption), ``record`` logs what happened to every cue. ``aplay``
+(alsa-utils, present on Raspberry Pi OS) runs as a subprocess per sound, so cutting a
+cue is a ``kill``; no audio library or callback thread is needed.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import shutil
+import subprocess
+import tempfile
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from intoer_app.speak.wavio import write_wav
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class TimelineEntry:
+    """One row of ``timeline.csv``: what happened to one cue."""
+
+    time_s: float  # start of playback (played/preempted) or time of the decision (dropped)
+    cue: str  # CueKind value
+    text: str
+    duration_s: float  # audio actually played (0 for dropped)
+    status: str  # played | preempted | dropped
+    reason: str = ""  # for dropped: stale | superseded | closing; for preempted: by which cue
+    priority: int = 1
+    issued_s: float = 0.0  # when the policy issued it (engine clock)
+    speech: str = ""  # pyttsx3 | espeak-ng | none (earcon only) | failed
+
+
+TIMELINE_COLUMNS = [f.name for f in fields(TimelineEntry)]
+
+
+class Sink(Protocol):
+    sample_rate: int
+
+    def play(self, samples: np.ndarray, start_s: float) -> None: ...
+    def stop(self, at_s: float) -> None: ...
+    def record(self, entry: TimelineEntry) -> None: ...
+    def close(self) -> None: ...
+
+
+class WavTimelineSink:
+    """Everything into ONE WAV (sounds placed at their start times, silence between)
+    plus a timeline CSV. Used for tests, replays and ``intoer demo``."""
+
+    def __init__(self, wav_path: str | Path, csv_path: str | Path | None = None,
+                 sample_rate: int = 22050) -> None:
+        self.wav_path = Path(wav_path)
+        self.csv_path = Path(csv_path) if csv_path else self.wav_path.with_name("timeline.csv")
+        self.sample_rate = sample_rate
+        self.entries: list[TimelineEntry] = []
+        self._segments: list[list] = []  # [start_sample, samples]
+        self._closed = False
+
+    @classmethod
+    def in_dir(cls, directory: str | Path, sample_rate: int = 22050) -> "WavTimelineSink":
+        d = Path(directory)
+        d.mkdir(parents=True, exist_ok=True)
+        return cls(d / "cues.wav", d / "timeline.csv", sample_rate)
+
+    def play(self, samples: np.ndarray, start_s: float) -> None:
+        start = int(round(start_s * self.sample_rate))
+        self._segments.append([start, np.asarray(samples, np.int16)])
+
+    def stop(self, at_s: float) -> None:
+        if self._segments:
+            start, x = self._segments[-1]
+            keep = max(0, int(round(at_s * self.sample_rate)) - start)
+            if keep < len(x):
+                x = x[:keep].astype(np.float64)
+                nf = min(len(x), int(0.004 * self.sample_rate))  # no click at the cut
+                if nf:
+                    x[len(x) - nf:] *= np.linspace(1.0, 0.0, nf)
+                self._segments[-1][1] = np.round(x).astype(np.int16)
+
+    def record(self, entry: TimelineEntry) -> None:
+        self.entries.append(entry)
+
+    def audio(self) -> np.ndarray:
+        end = max((s + len(x) for s, x in self._segments), default=0)
+        out = np.zeros(end, dtype=np.int32)
+        for s, x in self._segments:
+            out[s:s + len(x)] += x
+        return np.clip(out, -32768, 32767).astype(np.int16)
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self.wav_path.parent.mkdir(parents=True, exist_ok=True)
+        write_wav(self.wav_path, self.audio(), self.sample_rate)
+        with self.csv_path.open("w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=TIMELINE_COLUMNS)
+            w.writeheader()
+            for e in self.entries:
+                row = asdict(e)
+                row["time_s"] = f"{e.time_s:.3f}"
+                row["duration_s"] = f"{e.duration_s:.3f}"
+                row["issued_s"] = f"{e.issued_s:.3f}"
+                w.writerow(row)
+
+
+def read_timeline(path: str | Path) -> list[dict]:
+    with Path(path).open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+class DeviceSink:
+    """Plays through ``aplay`` (one killable subprocess per sound).
+
+    Without a working device (no ``aplay``, no ALSA card, aplay failing) it falls back
+    to a ``WavTimelineSink`` in ``fallback_dir`` and says so once, so a headless run
+    still leaves a record of what would have been heard.
+    """
+
+    def __init__(self, fallback_dir: str | Path | None = None, device: str | None = None,
+                 aplay: str = "aplay", sample_rate: int = 22050) -> None:
+        self.sample_rate = sample_rate
+        self.device = device
+        self.aplay = shutil.which(aplay)
+        self.fallback_dir = Path(fallback_dir) if fallback_dir else \
+            Path(tempfile.gettempdir()) / "intoer-audio"
+        self._fallback: WavTimelineSink | None = None
+        self._proc: subprocess.Popen | None = None
+        self._tmp = Path(tempfile.mkdtemp(prefix="intoer-play-"))
+        self._n = 0
+        problem = self._probe()
+        if problem:
+            self._fall_back(problem)
+
+    @property
+    def fallback(self) -> WavTimelineSink | None:
+        return self._fallback
+
+    def _cmd(self, path: str) -> list[str]:
+        cmd = [self.aplay, "-q"]
+        if self.device:
+            cmd += ["-D", self.device]
+        return cmd + [path]
+
+    def _probe(self) -> str | None:
+        if self.aplay is None:
+            return "aplay not found (install alsa-utils)"
+        path = self._tmp / "probe.wav"
+        write_wav(path, np.zeros(int(0.02 * self.sample_rate), np.int16), self.sample_rate)
+        try:
+            proc = subprocess.run(self._cmd(str(path)), capture_output=True, timeout=5)
+        except (OSError, subprocess.TimeoutExpired) as exc:
+            return f"aplay failed to start ({exc})"
+        if proc.returncode != 0:
+            err = proc.stderr.decode(errors="replace").strip().splitlines()
+            return f"aplay: {err[-1] if err else f'exit status {proc.returncode}'}"
+        return None
+
+    def _fall_back(self, problem: str) -> None:
+        self._fallback = WavTimelineSink.in_dir(self.fallback_dir, self.sample_rate)
+        log.warning("no audio device (%s); writing cues to %s instead", problem,
+                    self._fallback.wav_path)
+
+    def play(self, samples: np.ndarray, start_s: float) -> None:
+        if self._fallback is not None:
+            self._fallback.play(samples, start_s)
+            return
+        prev = self._proc
+        if prev is not None and prev.poll() not in (None, 0):
+            err = (prev.stderr.read() if prev.stderr else b"").decode(errors="replace").strip()
+            self._fall_back(f"aplay: {err.splitlines()[-1] if err else prev.returncode}")
+            self._fallback.play(samples, start_s)
+            return
+        self.stop(start_s)
+        self._n += 1
+        path = self._tmp / f"cue{self._n % 4}.wav"
+        write_wav(path, samples, self.sample_rate)
+        try:
+            self._proc = subprocess.Popen(self._cmd(str(path)), stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.PIPE)
+        except OSError as exc:
+            self._fall_back(f"aplay failed to start ({exc})")
+            self._fallback.play(samples, start_s)
+
+    def stop(self, at_s: float) -> None:
+        if self._fallback is not None:
+            self._fallback.stop(at_s)
+            return
+        if self._proc is not None and self._proc.poll() is None:
+            self._proc.kill()
+            self._proc.wait(2)
+        self._proc = None
+
+    def record(self, entry: TimelineEntry) -> None:
+        if self._fallback is not None:
+            self._fallback.record(entry)
+        else:
+            log.debug("cue %s", entry)
+
+    def close(self) -> None:
+        if self._proc is not None and self._proc.poll() is None:
+            self._proc.wait(10)
+        if self._fallback is not None:
+            self._fallback.close()
+        shutil.rmtree(self._tmp, ignore_errors=True)

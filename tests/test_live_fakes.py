@@ -1,0 +1,261 @@
+"""Fakes of the camera SDK modules (depthai, pyrealsense2) for hardware not attached.
+
+They implement exactly the calls the backends use, plus fault injection: raise an
+X_LINK error after N frames, refuse the next K connections, stall (get() -> None).
+"""
+
+from __future__ import annotations
+
+import types
+from datetime import timedelta
+
+import numpy as np
+
+
+class FakeXLinkError(RuntimeError):
+    pass
+
+
+class _Msg:
+    def __init__(self, seq: int, ts: float, frame: np.ndarray) -> None:
+        self._seq, self._ts, self._frame = seq, ts, frame
+
+    def getTimestamp(self):
+        return timedelta(seconds=self._ts)
+
+    def getCvFrame(self):
+        return self._frame
+
+    def getFrame(self):
+        return self._frame
+
+    def getSequenceNum(self):
+        return self._seq
+
+
+class FakeDai:
+    """A depthai-shaped module. ``script`` per connection: list of 'ok' | 'xlink' | 'stall'
+    | 'comm' actions for successive get() calls (then frames forever)."""
+
+    def __init__(self, *, connect_failures: int = 0, scripts: list[list[str]] | None = None,
+                 devices: list[str] = ()) -> None:
+        self.connect_failures = connect_failures
+        self.scripts = list(scripts or [])
+        self.connects = 0
+        self.attempts = 0
+        self.stopped = 0
+        self.device_ids: list[str] = []
+        self.requested: list[tuple] = []
+        self.depth_requested: list[tuple] = []
+        self.clock = 100.0
+        self.available = list(devices)
+        fake = self
+        self.XLinkError = FakeXLinkError
+        self.CameraBoardSocket = types.SimpleNamespace(CAM_A="CAM_A", CAM_B="CAM_B", CAM_C="CAM_C")
+        self.ImgFrame = types.SimpleNamespace(Type=types.SimpleNamespace(BGR888i="BGR888i"))
+
+        class DeviceInfo:
+            def __init__(self, device_id: str = "") -> None:
+                self.deviceId = device_id
+                self.name = f"1.1-{device_id}"
+                self.state = types.SimpleNamespace(name="X_LINK_UNBOOTED")
+
+            def getDeviceId(self):
+                return self.deviceId
+
+        class Device:
+            def __init__(self, info=None) -> None:
+                fake.attempts += 1
+                if fake.connect_failures > 0:
+                    fake.connect_failures -= 1
+                    raise RuntimeError("No available devices (X_LINK_DEVICE_NOT_FOUND)")
+                fake.device_ids.append(info.deviceId if info else "")
+                self.closed = False
+
+            def close(self):
+                self.closed = True
+
+            @staticmethod
+            def getAllAvailableDevices():
+                return [DeviceInfo(d) for d in fake.available]
+
+        self.DeviceInfo, self.Device = DeviceInfo, Device
+
+        class Queue:
+            def __init__(self, kind: str, size: tuple[int, int], actions: list[str]) -> None:
+                self.kind, self.size, self.actions, self.n = kind, size, actions, 0
+
+            def _msg(self):
+                w, h = self.size
+                fake.clock += 0.1
+                if self.kind == "depth":
+                    return _Msg(self.n, fake.clock, np.full((h, w), 1500, np.uint16))
+                img = np.full((h, w, 3), self.n % 250, np.uint8)
+                return _Msg(self.n, fake.clock, img)
+
+            def get(self, timeout=None):
+                assert isinstance(timeout, timedelta)
+                action = self.actions.pop(0) if self.actions else "ok"
+                if action == "xlink":
+                    raise FakeXLinkError("Couldn't read data from stream: '__x_0_1' (X_LINK_ERROR)")
+                if action == "comm":
+                    raise RuntimeError("Communication exception - possible device error/misconfiguration")
+                if action == "stall":
+                    return None
+                if action == "bug":
+                    raise ValueError("a programming error, not a link error")
+                self.n += 1
+                return self._msg()
+
+            def tryGet(self):
+                self.n += 1
+                return self._msg()
+
+        class Output:
+            def __init__(self, kind, size, actions):
+                self.kind, self.size, self.actions = kind, size, actions
+
+            def createOutputQueue(self, maxSize=16, blocking=False):
+                assert maxSize == 1 and blocking is False  # only the newest frame
+                return Queue(self.kind, self.size, self.actions)
+
+        class Pipeline:
+            def __init__(self, device=None) -> None:
+                if device is None:
+                    Device()  # the implicit default device, like depthai
+                self.actions = fake.scripts.pop(0) if fake.scripts else []
+                self.depth_size = None
+
+            def create(self, node_cls):
+                return node_cls(self)
+
+            def start(self):
+                fake.connects += 1
+
+            def stop(self):
+                fake.stopped += 1
+
+        class Camera:
+            def __init__(self, pipeline):
+                self.pipeline = pipeline
+
+            def build(self, socket=None):
+                assert socket == "CAM_A"
+                return self
+
+            def requestOutput(self, size, type=None, fps=None):
+                fake.requested.append((size, type, fps))
+                return Output("rgb", size, self.pipeline.actions)
+
+        class StereoDepth:
+            PresetMode = types.SimpleNamespace(DEFAULT="DEFAULT")
+
+            def __init__(self, pipeline):
+                self.pipeline = pipeline
+                self.size = (640, 400)
+
+            def build(self, autoCreateCameras=False, presetMode=None, fps=None):
+                assert autoCreateCameras
+                return self
+
+            def setDepthAlign(self, socket):
+                fake.depth_requested.append(("align", socket))
+
+            def setOutputSize(self, w, h):
+                self.size = (w, h)
+                fake.depth_requested.append(("size", (w, h)))
+
+            @property
+            def depth(self):
+                return Output("depth", self.size, [])
+
+        self.Pipeline = Pipeline
+        self.node = types.SimpleNamespace(Camera=Camera, StereoDepth=StereoDepth)
+
+
+class FakeRs:
+    """A pyrealsense2-shaped module with the same kind of fault injection."""
+
+    class error(RuntimeError):
+        pass
+
+    def __init__(self, *, connect_failures: int = 0, scripts: list[list[str]] | None = None) -> None:
+        self.connect_failures = connect_failures
+        self.scripts = list(scripts or [])
+        self.starts = 0
+        self.enabled: list[tuple] = []
+        self.serials: list[str] = []
+        fake = self
+        self.stream = types.SimpleNamespace(color="color", depth="depth")
+        self.format = types.SimpleNamespace(bgr8="bgr8", z16="z16")
+        self.camera_info = types.SimpleNamespace(serial_number="serial", name="name")
+
+        class config:
+            def enable_device(self, serial):
+                fake.serials.append(serial)
+
+            def enable_stream(self, *args):
+                fake.enabled.append(args)
+
+        class _VF:
+            def __init__(self, data, ts, n):
+                self.data, self.ts, self.n = data, ts, n
+
+            def __bool__(self):
+                return True
+
+            def get_data(self):
+                return self.data
+
+            def get_timestamp(self):
+                return self.ts
+
+            def get_frame_number(self):
+                return self.n
+
+        class _FS:
+            def __init__(self, n, w, h):
+                self.n, self.w, self.h = n, w, h
+
+            def get_color_frame(self):
+                return _VF(np.full((self.h, self.w, 3), self.n, np.uint8), 1000.0 * self.n, self.n)
+
+            def get_depth_frame(self):
+                return _VF(np.full((self.h, self.w), 1000, np.uint16), 1000.0 * self.n, self.n)
+
+        class pipeline:
+            def start(self, cfg):
+                if fake.connect_failures > 0:
+                    fake.connect_failures -= 1
+                    raise RuntimeError("No device connected")
+                fake.starts += 1
+                self.actions = fake.scripts.pop(0) if fake.scripts else []
+                self.n = 0
+                w, h = fake.enabled[-1][1], fake.enabled[-1][2]
+                self.size = (w, h)
+                dev = types.SimpleNamespace(first_depth_sensor=lambda: types.SimpleNamespace(
+                    get_depth_scale=lambda: 0.001))
+                return types.SimpleNamespace(get_device=lambda: dev)
+
+            def wait_for_frames(self, timeout_ms):
+                action = self.actions.pop(0) if self.actions else "ok"
+                if action == "timeout":
+                    raise RuntimeError("Frame didn't arrive within 3000")
+                self.n += 1
+                return _FS(self.n, *self.size)
+
+            def stop(self):
+                pass
+
+        class align:
+            def __init__(self, to):
+                assert to == "color"
+
+            def process(self, frames):
+                return frames
+
+        class context:
+            def query_devices(self):
+                return [types.SimpleNamespace(get_info=lambda k: {"serial": "123", "name": "D435"}[k])]
+
+        self.config, self.pipeline, self.align, self.context = config, pipeline, align, context

@@ -1,0 +1,87 @@
+"""The OR-Tools min-cost flow over the paper's graph vs. brute force and the DP."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from intoer_app.match.flow import integer_costs, motion_step_cost, solve_dp, solve_ortools
+
+
+def brute_force(match_cost, c, k_plus_1, scale=1000, step=None):
+    """Cheapest cost over every path: start column, per row matched/hidden, steps 0..k."""
+    mi, hi = integer_costs(match_cost, c, scale)
+    t, n = mi.shape
+    best = None
+    for j0 in range(n):
+        for steps in itertools.product(range(k_plus_1), repeat=t - 1):
+            cols = j0 + np.concatenate([[0], np.cumsum(steps)]).astype(int)
+            if cols[-1] >= n:
+                continue
+            for states in itertools.product((True, False), repeat=t):
+                cost = sum(int(mi[i, j]) if m else int(hi[i, j]) for i, (j, m) in enumerate(zip(cols, states)))
+                if step is not None:
+                    cost += sum(int(round(step[s] * scale)) for s in steps)
+                best = cost if best is None else min(best, cost)
+    return best
+
+
+def path_cost(path, match_cost, c, scale=1000):
+    mi, hi = integer_costs(match_cost, c, scale)
+    return sum(int(mi[i, j]) if m else int(hi[i, j]) for i, (j, m) in enumerate(path.rows()))
+
+
+@pytest.mark.parametrize("seed,t,n,k1,c", [(0, 3, 5, 2, 0.5), (1, 4, 5, 3, 0.4), (2, 4, 6, 2, 0.6),
+                                          (3, 3, 7, 4, 0.3), (4, 5, 4, 2, 0.5), (5, 2, 6, 1, 0.5)])
+def test_ortools_equals_exhaustive_enumeration(seed, t, n, k1, c):
+    cost = np.random.default_rng(seed).random((t, n))
+    best = brute_force(cost, c, k1)
+    path = solve_ortools(cost, c, k1)
+    assert path.cost == best
+    assert path_cost(path, cost, c) == best  # the reported path really costs that
+    steps = np.diff(path.columns)
+    assert np.all((steps >= 0) & (steps < k1))
+    assert solve_dp(cost, c, k1).path.cost == best
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_ortools_with_motion_step_costs_equals_exhaustive_enumeration(seed):
+    cost = np.random.default_rng(seed + 20).random((4, 6))
+    step = motion_step_cost(3, 0.15)
+    best = brute_force(cost, 0.5, 3, step=step)
+    assert solve_ortools(cost, 0.5, 3, step_cost=step).cost == best
+    assert solve_dp(cost, 0.5, 3, step_cost=step).path.cost == best
+
+
+def test_negative_costs_are_handled_by_the_row_shift():
+    cost = np.random.default_rng(7).normal(size=(4, 5))
+    assert solve_ortools(cost, -0.3, 3).cost == brute_force(cost, -0.3, 3)
+
+
+def test_dp_equals_ortools_on_larger_graphs():
+    rng = np.random.default_rng(11)
+    for t, n in [(10, 60), (15, 200)]:
+        cost = rng.random((t, n)) * 1.2
+        assert solve_dp(cost, 0.9, 4).path.cost == solve_ortools(cost, 0.9, 4).cost
+
+
+def test_flow_above_one_unit_still_solves():
+    cost = np.random.default_rng(3).random((6, 20))
+    p1, p2 = solve_ortools(cost, 0.5, 4, f=1), solve_ortools(cost, 0.5, 4, f=2)
+    assert p2.cost >= p1.cost  # two units can never be cheaper than one
+    assert len(p2.columns) == 6
+
+
+def test_follows_planted_diagonal_and_leaves_it_where_it_is_absent():
+    rng = np.random.default_rng(5)
+    t, n = 40, 80
+    cost = 0.9 + 0.1 * rng.random((t, n))  # noise around "unrelated" (d ~ 1)
+    truth = 10 + np.arange(t)
+    on = np.ones(t, bool)
+    on[15:25] = False  # the walk leaves the route for 10 frames
+    cost[np.arange(t)[on], truth[on]] = 0.3
+    path = solve_ortools(cost, 0.8, 4)
+    assert np.array_equal(path.matched, on)
+    assert np.array_equal(path.columns[on], truth[on])
+    # and without a hidden option (c huge) every row is forced onto a match
+    assert solve_ortools(cost, 5.0, 4).matched.all()
