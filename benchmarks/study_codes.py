@@ -34,7 +34,7 @@ import study_common as sc  # noqa: E402
 from intoer_app.embed import code as codes  # noqa: E402
 from intoer_app.match.params import FlowParams  # noqa: E402
 
-PAIRS = ("gp_right_vs_left", "gp_night_vs_day", "corridor", "nordland_600")
+PAIRS = ("gp_right_vs_left", "gp_night_vs_day", "corridor", "nordland_300")
 
 
 def oracle(x: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ REPO = Path(__file__).resolve().parents[1]
 DATA = Path(os.environ.get("INTOER_DATASETS", REPO.parent / "shared" / "datasets"))
 GP = DATA / "gardens_point_walking"
 NL = DATA / "nordland_seqslam_64x32"
-NL_SEG = slice(202, 802)  # 600 frames of Nordland, past the dark start; keeps runs bounded
+NL_SEG = slice(202, 502)  # 300 frames of Nordland, past the dark start; keeps runs bounded
 
 # name -> (folder, slice of the sorted file list)
 SETS = {
@@ -38,7 +38,7 @@ PAIRS = {
     "gp_night_vs_day": ("gp_day_right", "gp_night_right", GP / "gt_aligned_pm2.csv"),
     "gp_night_vs_left": ("gp_day_left", "gp_night_right", GP / "gt_aligned_pm2.csv"),
     "corridor": ("corridor_ref", "corridor_query", DATA / "corridor" / "gt_query_ref.csv"),
-    "nordland_600": ("nl_summer", "nl_winter", NL / "gt_winter_summer.csv"),
+    "nordland_300": ("nl_summer", "nl_winter", NL / "gt_winter_summer.csv"),
 }
 
 
@@ -63,8 +63,17 @@ def ensure_features(names, full: str = "7,10") -> None:
 
 
 def load_features(name: str) -> dict[str, np.ndarray]:
+    """Stored features of a set; a file extracted for a longer segment with the same start
+    is cut to the set's current length."""
+    folder, sl = SETS[name]
+    n = len(range(*sl.indices(10**9))) if sl != slice(None) else None
     with np.load(feature_dir() / f"{name}.npz") as z:
-        return {k: z[k] for k in z.files}
+        out = {k: z[k] for k in z.files}
+    if n is not None:
+        for k, v in out.items():
+            if k.startswith("pool_") or k == "full":
+                out[k] = v[:n]
+    return out
 
 
 def select(feats: dict[str, np.ndarray], blocks: tuple[int, ...], dim: int = 8192) -> np.ndarray:

@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import study_common as sc  # noqa: E402
 from intoer_app.match.params import FlowParams  # noqa: E402
 
-DEFAULT_PAIRS = ("gp_right_vs_left", "gp_night_vs_day", "gp_night_vs_left", "corridor", "nordland_600")
+DEFAULT_PAIRS = ("gp_right_vs_left", "gp_night_vs_day", "corridor", "nordland_300")
 
 
 def evaluate_cut(pair: str, blocks: tuple[int, ...], feats: dict, params: FlowParams, valid: dict,
@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     ap.add_argument("--pairs", default=",".join(DEFAULT_PAIRS))
     ap.add_argument("--singles", default="0-15", help="blocks to try alone, e.g. 0-15 or 4,7,10")
     ap.add_argument("--n-best", type=int, default=5, help="pairs are formed from the best N singles")
-    ap.add_argument("--extra-pairs", default="7+10,4+7,2+7,4+10", help="pairs always tried")
+    ap.add_argument("--extra-pairs", default="7+10,4+7,4+10", help="pairs always tried")
     ap.add_argument("--out", type=Path, default=Path("/tmp/intoer_study/layers.json"))
     a = ap.parse_args(argv)
     pairs = [p for p in a.pairs.split(",") if p]

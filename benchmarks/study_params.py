@@ -20,10 +20,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import study_common as sc  # noqa: E402
 from intoer_app.match.params import FlowParams  # noqa: E402
 
-PAIRS = ("gp_right_vs_left", "gp_night_vs_day", "gp_night_vs_left", "corridor", "nordland_600")
-CS = ("auto", 0.6, 0.7, 0.75, 0.8, 0.85, 0.9, 0.95, 1.0, 1.1)
-KS = (1, 2, 3, 4, 5, 6, 8)
-WS = (3, 5, 10, 15, 20, 30)
+PAIRS = ("gp_right_vs_left", "gp_night_vs_day", "gp_night_vs_left", "corridor", "nordland_300")
+CS = ("auto", 0.7, 0.8, 0.85, 0.9, 0.95, 1.0)
+KS = (2, 3, 4, 6)
+WS = (5, 10, 20)
 
 
 def table(title: str, rows: dict, pairs, key: str = "f1") -> str:
@@ -69,7 +69,7 @@ def main(argv=None) -> int:
         print(f"W={w}: " + " ".join(f"{sc.fmt(res['window'][str(w)][p]['f1'], 2)}" for p in pairs), file=sys.stderr, flush=True)
     if not a.skip_grid and "gp_right_vs_left" in data:
         for c in CS:
-            for k in (2, 3, 4, 6):
+            for k in (2, 4, 6):
                 r = sc.run_app("online", data["gp_right_vs_left"], base.with_(c=c, k_plus_1=k))
                 res["grid"][f"{c}|{k}"] = r
     sc.write_json(a.out, res)
@@ -79,9 +79,9 @@ def main(argv=None) -> int:
     print(table("window W (c = auto, k+1 = 4)", res["window"], pairs))
     if res["grid"]:
         print("\nGardens Point right vs left, F1 over c x k+1\n")
-        print("| c \\ k+1 | 2 | 3 | 4 | 6 |\n|---|---|---|---|---|")
+        print("| c \\ k+1 | 2 | 4 | 6 |\n|---|---|---|---|")
         for c in CS:
-            print(f"| {c} | " + " | ".join(sc.fmt(res['grid'][f'{c}|{k}']['f1'], 3) for k in (2, 3, 4, 6)) + " |")
+            print(f"| {c} | " + " | ".join(sc.fmt(res['grid'][f'{c}|{k}']['f1'], 3) for k in (2, 4, 6)) + " |")
     return 0
 
 

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import study_common as sc  # noqa: E402
 from intoer_app.match.params import FlowParams  # noqa: E402
 
-PAIRS = ("gp_right_vs_left", "gp_night_vs_day", "corridor", "nordland_600")
+PAIRS = ("gp_right_vs_left", "gp_night_vs_day", "corridor", "nordland_300")
 BASE = FlowParams(solver="dp")
 MATCHERS = {
     "online (c auto)": ("online", BASE),

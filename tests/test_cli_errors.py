@@ -28,10 +28,10 @@ def _one_line_error(proc: subprocess.CompletedProcess, needle: str) -> None:
 def _images(folder, n=6, seed=0):
     folder.mkdir(parents=True, exist_ok=True)
     rng = np.random.default_rng(seed)
-    base = rng.integers(0, 255, size=(60, 400, 3), dtype=np.uint8)
-    base = cv2.resize(base, (1600, 240), interpolation=cv2.INTER_CUBIC)
+    base = rng.integers(0, 255, size=(60, 100 + 8 * n, 3), dtype=np.uint8)
+    base = cv2.resize(base, (320 + 30 * n, 240), interpolation=cv2.INTER_CUBIC)
     for i in range(n):
-        cv2.imwrite(str(folder / f"{i:04d}.jpg"), base[:, i * 100: i * 100 + 320])
+        assert cv2.imwrite(str(folder / f"{i:04d}.jpg"), base[:, i * 30: i * 30 + 320])
     return folder
 
 

@@ -11,6 +11,7 @@ import pytest
 from intoer_app.capture.replay import list_images, read_image
 from intoer_app.demo.synthetic import SyntheticWalk, WalkPlan, generate_walk, ground_truth, query_positions
 from intoer_app.evaluation.metrics import load_gt
+from intoer_app.route.landmarks import read_landmarks
 
 N_ROUTE = 40
 
@@ -34,20 +35,24 @@ def test_same_seed_gives_identical_bytes(walk: SyntheticWalk) -> None:
     assert again.gt == walk.gt and again.landmarks == walk.landmarks
 
 
-def test_other_seed_gives_another_street(walk: SyntheticWalk) -> None:
-    other = generate_walk(seed=6, n_route=N_ROUTE)
-    diff = np.mean([np.abs(_grey(a) - _grey(b)).mean() for a, b in zip(other.route_frames, walk.route_frames)])
-    assert diff > 10.0
-
-
 def test_shapes_and_dtypes(walk: SyntheticWalk) -> None:
     assert len(walk.route_frames) == N_ROUTE
     assert len(walk.gt) == len(walk.query_frames) > N_ROUTE * 0.8
     for img in walk.route_frames + walk.query_frames:
         assert img.shape == (240, 320, 3) and img.dtype == np.uint8
     assert walk.fps > 0
-    small = generate_walk(seed=1, n_route=30, width=160, height=120)
-    assert small.route_frames[0].shape == (120, 160, 3)
+
+
+def test_other_seed_and_size_give_another_street(walk: SyntheticWalk) -> None:
+    other = generate_walk(seed=6, n_route=30, width=160, height=120)
+    assert other.route_frames[0].shape == (120, 160, 3)
+    diff = np.mean([np.abs(_grey(a) - _grey(b)).mean() for a, b in zip(other.route_frames, walk.route_frames)])
+    assert diff > 10.0
+
+
+def test_too_short_a_route_is_refused() -> None:
+    with pytest.raises(ValueError, match="n_route"):
+        generate_walk(n_route=10)
 
 
 def test_ground_truth_is_consistent(walk: SyntheticWalk) -> None:
@@ -117,12 +122,12 @@ def test_landmarks_point_into_the_route(walk: SyntheticWalk) -> None:
 
 
 def test_write_folders_round_trip(walk: SyntheticWalk, tmp_path) -> None:
-    paths = walk.write_folders(tmp_path / "demo")
-    route = list_images(paths["route"])
-    query = list_images(paths["query"])
+    route_dir, query_dir = walk.write_folders(tmp_path / "demo")
+    route, query = list_images(route_dir), list_images(query_dir)
     assert len(route) == N_ROUTE and len(query) == len(walk.query_frames)
     assert np.array_equal(read_image(query[7]), walk.query_frames[7]), "PNG is lossless"
-    gt = load_gt(paths["gt"])
+    gt = load_gt(walk.write_gt_csv(tmp_path / "gt.csv"))
     assert list(zip(gt.lo.tolist(), gt.hi.tolist())) == walk.gt
-    header = paths["landmarks"].read_text().splitlines()[0]
-    assert header == "frame_index,kind,label"
+    assert (tmp_path / "gt.csv").read_text().splitlines()[0] == "query_index,db_index_lo,db_index_hi"
+    marks = read_landmarks(walk.write_landmarks_csv(tmp_path / "landmarks.csv"))
+    assert [(m.frame_index, m.kind, m.label) for m in marks] == walk.landmarks

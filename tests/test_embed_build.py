@@ -104,3 +104,27 @@ def test_no_calibration_frames_is_a_clear_error(tmp_path, monkeypatch):
     empty.mkdir()
     with pytest.raises(ModelError, match="no images"):
         build.calibration_set([empty])
+
+
+def test_slice_matches_the_full_network_and_its_onnx_export(tmp_path):
+    """The exported slice is the real network's block outputs (ReLU6 kept), not a lookalike."""
+    import onnxruntime as ort
+
+    net, _ = build.load_efficientnet_lite0(224)
+    assert isinstance(net._swish, torch.nn.ReLU6) and isinstance(net._blocks[7]._swish, torch.nn.ReLU6)
+    seen = {}
+    hooks = [net._blocks[b].register_forward_hook(lambda m, i, o, b=b: seen.__setitem__(b, o)) for b in (7, 10)]
+    x = torch.rand(1, 3, 224, 224) * 255
+    norm = (x / 255 - torch.tensor(build.IMAGENET_MEAN).view(1, 3, 1, 1)) / torch.tensor(build.IMAGENET_STD).view(1, 3, 1, 1)
+    with torch.no_grad():
+        net(norm)
+        ours = build.EfficientNetBlocks(net, (7, 10))(x)
+    for h in hooks:
+        h.remove()
+    for b, o in zip((7, 10), ours):
+        torch.testing.assert_close(o, seen[b], rtol=1e-4, atol=1e-4)
+    info = build.export_blocks_fp32((7, 10), tmp_path / "f.onnx", 224)
+    assert info["outputs"] == ["block_7", "block_10"] and info["shapes"] == [[80, 14, 14], [112, 14, 14]]
+    outs = ort.InferenceSession(str(tmp_path / "f.onnx"), providers=["CPUExecutionProvider"]).run(None, {"image": x.numpy()})
+    for o, t in zip(outs, ours):
+        np.testing.assert_allclose(o, t.numpy(), rtol=1e-3, atol=1e-3)

@@ -41,12 +41,12 @@ def frames(camera: Camera) -> Iterator[Frame]:
 
 
 def open_camera(spec: str, *, width: int = 640, height: int = 480, fps: float = 10.0,
-                paced: bool = False) -> Camera:
+                paced: bool = False, depth: bool = False) -> Camera:
     """Build a camera from a spec string.
 
     ``folder:PATH`` / ``video:PATH`` / ``replay:PATH`` replay recordings (a bare path is
     guessed from what it is); ``webcam[:N]``, ``oak[:DEVICE_ID]`` and ``realsense`` are
-    live backends. ``paced`` replays at the recorded rate instead of as fast as possible.
+    live backends (``depth`` asks them for aligned depth). ``paced`` replays at the recorded rate instead of as fast as possible.
     """
     kind, _, arg = spec.partition(":")
     if kind not in {"folder", "video", "replay", "webcam", "oak", "realsense"}:
@@ -68,13 +68,13 @@ def open_camera(spec: str, *, width: int = 640, height: int = 480, fps: float = 
         from intoer_app.capture.session_camera import SessionCamera
         return SessionCamera(p, paced=paced)
     if kind == "webcam":
-        from intoer_app.capture.webcam import WebcamCamera
-        return WebcamCamera(int(arg or 0), width=width, height=height, fps=fps)
+        from intoer_app.capture.webcam import WebcamCamera, parse_webcam_source
+        return WebcamCamera(parse_webcam_source(arg or "0"), width=width, height=height, fps=fps)
     if kind == "oak":
         from intoer_app.capture.oak import OakCamera
-        return OakCamera(device_id=arg or None, width=width, height=height, fps=fps)
+        return OakCamera(device_id=arg or None, width=width, height=height, fps=fps, depth=depth)
     from intoer_app.capture.realsense import RealSenseCamera
-    return RealSenseCamera(width=width, height=height, fps=fps)
+    return RealSenseCamera(serial=arg or None, width=width, height=height, fps=fps, depth=depth)
 
 
 def _guess_kind(path: Path) -> str:

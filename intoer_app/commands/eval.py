@@ -118,8 +118,7 @@ def evaluate_folders(db: Path, query: Path, gt_path: Path, matcher: str = "onlin
         dbr = folder_rows(db, mid, row_of, "prep", cache, use_cache)
         qr = folder_rows(query, mid, row_of, "prep", cache, use_cache)
         n_db = dbr.rows.shape[0]
-        if qr.rows.shape[0] != len(gt):
-            raise ConfigError(f"{gt_path}: {len(gt)} ground-truth rows but {qr.rows.shape[0]} images in {query}")
+        _check_sizes(gt, gt_path, n_db, qr.rows.shape[0], db, query)
         run = runner.run_seqslam(dbr.rows, qr.rows, params, drop=drop)
         db_desc, q_desc = dbr.rows, qr.rows
         model_info = {"model": mid}
@@ -134,13 +133,10 @@ def evaluate_folders(db: Path, query: Path, gt_path: Path, matcher: str = "onlin
         dbr = folder_rows(db, emb.manifest_sha256, row_of, "embed", cache, use_cache)
         qr = folder_rows(query, emb.manifest_sha256, row_of, "embed", cache, use_cache)
         n_db = dbr.rows.shape[0]
-        if qr.rows.shape[0] != len(gt):
-            raise ConfigError(f"{gt_path}: {len(gt)} ground-truth rows but {qr.rows.shape[0]} images in {query}")
+        _check_sizes(gt, gt_path, n_db, qr.rows.shape[0], db, query)
         db_desc, q_desc = emb.decode(dbr.rows), emb.decode(qr.rows)
         run = runner.run_descriptors(matcher, db_desc, q_desc, params, dbr.valid, qr.valid, drop)
         model_info = {"model": emb.manifest.get("name", ""), "model_manifest_sha256": emb.manifest_sha256}
-    if gt.hi.max(initial=-1) >= n_db:
-        raise ConfigError(f"{gt_path}: ground truth points at db frame {int(gt.hi.max())} but {db} has {n_db} images")
     metrics = run.metrics(gt)
     out = {k: metrics[k] for k in METRIC_KEYS}
     out.update({k: v for k, v in metrics.items() if k not in out})
@@ -163,6 +159,13 @@ def evaluate_folders(db: Path, query: Path, gt_path: Path, matcher: str = "onlin
         P.similarity_png(plots / "similarity.png", sim, gt, run.pred_original(), drop)
         out["plots"] = [str(plots / "pr_curve.png"), str(plots / "similarity.png")]
     return out
+
+
+def _check_sizes(gt, gt_path: Path, n_db: int, n_q: int, db: Path, query: Path) -> None:
+    if n_q != len(gt):
+        raise ConfigError(f"{gt_path}: {len(gt)} ground-truth rows but {n_q} images in {query}")
+    if gt.hi.max(initial=-1) >= n_db:
+        raise ConfigError(f"{gt_path}: ground truth points at db frame {int(gt.hi.max())} but {db} has {n_db} images")
 
 
 def _sad(db: np.ndarray, q: np.ndarray) -> np.ndarray:

@@ -118,7 +118,7 @@ def _print_info(model_dir: Path) -> int:
         ("descriptor", f"{b.dim} selected values (seed {m['selection']['seed']}), {b.code_kind} 8-bit code"),
         ("weights", f"{src['weights_file']} sha256 {src['weights_sha256']} ({src['weights_license']})"),
         ("onnx", f"{m['onnx']['file']} sha256 {m['onnx']['sha256']} OK"),
-        ("quantization", f"{m['quantization']['format']} int8, per-channel, {m['calibration']['frames']} calibration frames"),
+        ("quantization", f"{m['quantization']['format']} {m['quantization']['weights']} weights (per-channel), {m['quantization']['activations']} activations, {m['calibration']['frames']} calibration frames"),
         ("manifest", f"sha256 {b.manifest_sha256}"),
         ("built by", m["build"]["command"]),
     ]

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 from pathlib import Path
 
 from intoer_app.capture.camera import frames, open_camera
+from intoer_app.commands.live import add_live_flags, run_live, wants_realtime
 from intoer_app.commands.common import (add_camera_flags, add_config_flag, add_match_flags,
                                         add_model_flag, camera_options, match_params,
                                         policy_settings, settings_table)
@@ -30,6 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_audio_flags(p)
     p.add_argument("--positions", type=Path, default=None,
                    help="write per-frame positions (CSV: frame,route_index,confidence)")
+    add_live_flags(p)
     add_model_flag(p)
     add_config_flag(p)
     p.set_defaults(func=run)
@@ -37,9 +40,19 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     table = settings_table(args)
+    params, policy = match_params(args, table), policy_settings(args, table)
     pipe = build_pipeline(args.route, model_dir=args.model_dir, matcher=args.matcher,
-                          params=match_params(args, table), policy=policy_settings(args, table))
+                          params=params, policy=policy)
     camera = open_camera(args.camera, **camera_options(args, table))
+    if wants_realtime(args, camera):
+        settings = {"matcher": args.matcher, "match": dataclasses.asdict(params),
+                    "policy": dataclasses.asdict(policy),
+                    "model_dir": str(args.model_dir) if args.model_dir else None}
+        with open_audio(args, table) as audio:
+            summary = run_live(args, table, camera, pipe, audio.say, kind="navigate",
+                               route_file=args.route, settings=settings)
+        print(json.dumps(summary))
+        return 0
     with open_audio(args, table) as audio:
         walk = run_walk(frames(camera), pipe.core, say=audio.say)
     if args.positions:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 from pathlib import Path
 
@@ -24,6 +25,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--name", default=None, help="spoken route name (default: file name)")
     p.add_argument("--frame-spacing-m", type=float, default=None,
                    help="metres walked per frame, if known (enables 'in about N metres')")
+    p.add_argument("--buttons", default=None, metavar="SPEC",
+                   help="mark landmarks with a button: keyboard | gpio:PIN | serial:PORT[@BAUD]")
+    p.add_argument("--session-out", type=Path, default=None,
+                   help="also save the raw walk (frames, GNSS, presses) as a session folder")
+    p.add_argument("--gnss", default=None, metavar="PORT", help="NMEA GNSS receiver, e.g. /dev/ttyACM0")
     add_model_flag(p)
     add_config_flag(p)
     p.set_defaults(func=run)
@@ -34,9 +40,66 @@ def run(args: argparse.Namespace) -> int:
     embedder = Embedder(args.model_dir)
     landmarks = read_landmarks(args.landmarks) if args.landmarks else []
     camera = open_camera(args.camera, **camera_options(args, table))
-    summary = record_route(frames(camera), embedder, args.out, camera=camera.name,
-                           landmarks=landmarks, name=args.name,
-                           extra_meta={"frame_spacing_m": args.frame_spacing_m}
-                           if args.frame_spacing_m else None)
+    with contextlib.ExitStack() as stack:
+        source, on_frame, marked = _live_inputs(args, table, camera, embedder, stack)
+        summary = record_route(_then(frames(source), marked), embedder, args.out,
+                               camera=camera.name, landmarks=_chain(landmarks, marked),
+                               name=args.name, on_frame=on_frame,
+                               extra_meta={"frame_spacing_m": args.frame_spacing_m}
+                               if args.frame_spacing_m else None)
     print(json.dumps(summary))
     return 0
+
+
+def _live_inputs(args, table, camera, embedder, stack: contextlib.ExitStack):
+    """GNSS, landmark button and session writer, each only when asked for."""
+    from intoer_app.config import build
+    src = str(args.config or "settings")
+    source, hooks, marked = camera, [], None
+    if args.gnss:
+        from intoer_app.gnss.reader import GnssCamera, GnssReader, GnssSettings
+        gs = build(GnssSettings, "gnss", table, {"port": args.gnss}, source=src)
+        reader = GnssReader(gs.port, gs.baudrate, max_age_s=gs.max_age_s).start()
+        stack.callback(reader.close)
+        source = GnssCamera(camera, reader)
+    session = None
+    if args.session_out:
+        from intoer_app.capture.session import SessionWriter
+        session = SessionWriter(args.session_out, kind="record", camera=camera.name,
+                                route_file=str(args.out), model_sha256=embedder.manifest_sha256,
+                                settings={})
+        stack.callback(session.close)
+        hooks.append(lambda frame, idx: session.write_frame(frame))
+    if args.buttons:
+        from intoer_app.commands.audio import audio_settings
+        from intoer_app.inputs.buttons import LandmarkMarker
+        from intoer_app.inputs.recording import RecordingButtons
+        from intoer_app.inputs.sources import ButtonSettings, open_buttons
+        from intoer_app.speak.engine import open_engine
+        bs = build(ButtonSettings, "buttons", table, {"source": args.buttons}, source=src)
+        buttons = open_buttons(bs.source, long_s=bs.long_s, double_s=bs.double_s).start()
+        stack.callback(buttons.close)
+        engine = open_engine(audio_settings(table, src), fallback_dir=args.out.parent)
+        stack.callback(engine.close)
+        marked = RecordingButtons(buttons, LandmarkMarker(bs.labels, bs.label_window_s),
+                                  say=engine.say, session=session)
+        hooks.append(marked.on_frame)
+
+    def on_frame(frame, idx):
+        for hook in hooks:
+            hook(frame, idx)
+        return ()
+    return source, (on_frame if hooks else None), marked
+
+
+def _then(it, marked):
+    """Yield the frames, then close the pending landmark label when they run out."""
+    yield from it
+    if marked is not None:
+        marked.finish()
+
+
+def _chain(landmarks, marked):
+    yield from landmarks
+    if marked is not None:
+        yield from marked.landmarks

@@ -78,10 +78,9 @@ def make_plane(origin, u_dir, v_dir, texture_bgra: np.ndarray, texel_m: float, n
 
 def premultiply(bgra: np.ndarray) -> np.ndarray:
     """Colour times alpha, so bilinear sampling at transparent edges does not bleed black."""
-    a = cv2.merge([bgra[..., 3]] * 3)
-    out = bgra.copy()
-    out[..., :3] = cv2.multiply(np.ascontiguousarray(bgra[..., :3]), a, scale=1.0 / 255.0)
-    return out
+    a = bgra[..., 3]
+    factor = cv2.merge([a, a, a, np.full_like(a, 255)])
+    return cv2.multiply(bgra, factor, scale=1.0 / 255.0)
 
 
 def _basis(pose: Pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -104,8 +103,8 @@ class View:
         self.eye = np.array([pose.s, pose.y, pose.h])
         self.f = cam.focal
         self.cx, self.cy = cam.width / 2.0, cam.height / 2.0
-        self.canvas = np.zeros((cam.height, cam.width, 3), np.float32)
-        self.haze = np.array(haze_bgr, np.float32)
+        self.canvas = np.zeros((cam.height, cam.width, 3), np.uint8)
+        self.haze = tuple(float(c) for c in haze_bgr)
         self.haze_m = haze_m
 
     def to_cam(self, p: np.ndarray) -> np.ndarray:
@@ -166,22 +165,22 @@ class View:
         patch = cv2.warpPerspective(
             tex[:, c0:c1], m, (x1 - x0, y1 - y0), flags=cv2.INTER_LINEAR,
             borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0, 0),
-        ).astype(np.float32)
-        alpha = patch[..., 3:4] * (1.0 / 255.0)
-        roi = self.canvas[y0:y1, x0:x1]
-        roi *= 1.0 - alpha
+        )
+        # premultiplied "over" in uint8 with OpenCV's saturating SIMD arithmetic
+        a = patch[..., 3]
+        a3 = cv2.merge([a, a, a])
+        color = cv2.cvtColor(patch, cv2.COLOR_BGRA2BGR)
         if self.haze_m > 0:
             # haze at the segment's mean depth: a segment spans one depth octave, so the
             # steps between segments stay within a few grey levels
-            z = float(np.mean(pc[:, 2]))
-            t = 1.0 - math.exp(-z / self.haze_m)
-            roi += patch[..., :3] * (1.0 - t)
-            roi += alpha * (self.haze * t)
-        else:
-            roi += patch[..., :3]
+            t = 1.0 - math.exp(-float(np.mean(pc[:, 2])) / self.haze_m)
+            haze = tuple(float(c) * t / 255.0 for c in self.haze)
+            color = cv2.addWeighted(color, 1.0 - t, cv2.multiply(a3, haze), 1.0, 0.0)
+        roi = self.canvas[y0:y1, x0:x1]
+        self.canvas[y0:y1, x0:x1] = cv2.add(cv2.multiply(roi, 255 - a3, scale=1.0 / 255.0), color)
 
     def result(self) -> np.ndarray:
-        return np.clip(self.canvas + 0.5, 0, 255).astype(np.uint8)
+        return self.canvas
 
 
 def _clip_linear(z0: float, dz: float, near: float, far: float, lo: float, hi: float) -> tuple[float, float]:

@@ -21,7 +21,7 @@ FACADE_PPM = 32.0
 GROUND_PPM = 16.0
 PROP_PPM = 32.0
 FACADE_H = 24.0
-PROP_RANGE_M = 70.0
+PROP_RANGE_M = 50.0
 
 
 @dataclass(frozen=True)
@@ -69,6 +69,7 @@ class StreetTextures:
     backdrops: list[tuple[float, np.ndarray]]  # (gap start s, texture along +s)
     props: list[Prop]
     landmarks: list[tuple[float, str, str]] = field(default_factory=list)  # (s, kind, label)
+    _planes: dict = field(default_factory=dict, repr=False)  # lighting-independent planes, built once
 
 
 @dataclass(frozen=True)
@@ -83,8 +84,7 @@ class Lighting:
     clouds: int = 4
     sun: bool = False
     sun_elevation_deg: float = 38.0
-    shade_bgr: tuple[float, float, float] = (0.70, 0.60, 0.55)
-    sunlit_bgr: tuple[float, float, float] = (0.98, 1.06, 1.16)
+    shade_bgr: tuple[float, float, float] = (0.72, 0.57, 0.47)  # shade relative to sunlit
 
 
 @dataclass
@@ -112,7 +112,7 @@ def build_street(rng: np.random.Generator, length_m: float, gaps: list[tuple[flo
         wall = tx.draw_facade(layout.side_depth, FACADE_H, FACADE_PPM, rng, [], "homes")
         side_walls.append((b, wall.bgra()))
         back = tx.draw_facade(b - a, FACADE_H, FACADE_PPM, rng, [], "homes")
-        backdrops.append((a, back.bgra()[:, ::-1].copy()))
+        backdrops.append((a, back.bgra(mirror=True)))
     ground = _ground(rng, length_m, gaps, layout)
     props = _props(rng, length_m, gaps, layout, style)
     landmarks = []
@@ -121,10 +121,10 @@ def build_street(rng: np.random.Generator, length_m: float, gaps: list[tuple[flo
         if not any(a - 1 <= s <= b + 1 for a, b in gaps):
             landmarks.append((s, "door", door.label))
     for k, (a, b) in enumerate(gaps):
-        landmarks.append((a, "crossing", f"side street {k + 1}, crossing"))
+        landmarks.append((a, "crossing", f"crossing at side street {k + 1}"))
     return StreetTextures(
         layout=layout, length_m=length_m, gaps=list(gaps),
-        right=right.bgra()[:, ::-1].copy(), left=left.bgra(),
+        right=right.bgra(mirror=True), left=left.bgra(),
         right_heights=right.heights[::-1].copy(), left_heights=left.heights.copy(),
         ground=ground, end_wall=end.bgra(), side_walls=side_walls, backdrops=backdrops,
         props=props, landmarks=sorted(landmarks),
@@ -224,58 +224,61 @@ def light_street(st: StreetTextures, light: Lighting, traverse: str) -> LitStree
     if light.sun:
         right, left, ground = _sun(st, light)
     t = 1.0 / FACADE_PPM
-    background = [make_plane((st.length_m, lay.facade_left - 1, FACADE_H), (0, 1, 0), (0, 0, -1), st.end_wall, t)]
-    for (a, tex) in st.backdrops:
-        background.append(make_plane((a, lay.facade_right + lay.side_depth, FACADE_H), (1, 0, 0), (0, 0, -1), tex, t))
-    for (b, tex) in st.side_walls:
-        background.append(make_plane((b, lay.facade_right, FACADE_H), (0, 1, 0), (0, 0, -1), tex, t))
+    if "background" not in st._planes:  # the sun does not reach these: same for both walks
+        background = [make_plane((st.length_m, lay.facade_left - 1, FACADE_H), (0, 1, 0), (0, 0, -1), st.end_wall, t)]
+        for (a, tex) in st.backdrops:
+            background.append(make_plane((a, lay.facade_right + lay.side_depth, FACADE_H), (1, 0, 0), (0, 0, -1), tex, t))
+        for (b, tex) in st.side_walls:
+            background.append(make_plane((b, lay.facade_right, FACADE_H), (0, 1, 0), (0, 0, -1), tex, t))
+        st._planes["background"] = background
+        st._planes["props"] = [
+            (p, make_plane((p.s, p.y - p.width_m / 2, p.height_m), (0, 1, 0), (0, 0, -1), p.texture, 1.0 / PROP_PPM, 3))
+            for p in st.props
+        ]
+    background = st._planes["background"]
     gplane = make_plane((0.0, lay.facade_left, 0.0), (1, 0, 0), (0, 1, 0), ground, 1.0 / GROUND_PPM)
     facades = [
         make_plane((0.0, lay.facade_left, FACADE_H), (1, 0, 0), (0, 0, -1), left, t),
         make_plane((0.0, lay.facade_right, FACADE_H), (1, 0, 0), (0, 0, -1), right, t),
     ]
-    props = []
-    for p in st.props:
-        if p.where in ("both", traverse):
-            plane = make_plane((p.s, p.y - p.width_m / 2, p.height_m), (0, 1, 0), (0, 0, -1), p.texture, 1.0 / PROP_PPM, 3)
-            props.append((p.s, p.y, plane))
+    props = [(p.s, p.y, plane) for p, plane in st._planes["props"] if p.where in ("both", traverse)]
     return LitStreet(background, gplane, facades, props, light)
 
 
 def _sun(st: StreetTextures, light: Lighting):
     """Shadows of the left-hand buildings thrown across the road and up the right façade;
-    the left façade itself is in its own shade (the sun is behind it)."""
+    the left façade itself is in its own shade (the sun is behind it). Gains are relative
+    to sunlit surfaces; the warm cast of sunlight is the repeat walk's colour grade."""
     lay = st.layout
     k = 1.0 / np.tan(np.radians(light.sun_elevation_deg))
     shade = np.array(light.shade_bgr, np.float32)
-    sunlit = np.array(light.sunlit_bgr, np.float32)
     # shadow reach on the ground (y) per metre of street, from the left façade heights
-    per_m_left = st.left_heights[:: int(FACADE_PPM)]
-    reach = lay.facade_left + k * per_m_left  # y where the shadow ends
-    left = _tint(st.left, np.ones(st.left.shape[:2], bool), shade * 0.9, sunlit)
-    # ground: shadowed where y < reach(s)
+    reach = lay.facade_left + k * st.left_heights[:: int(FACADE_PPM)]
+    left = _shade(st.left, None, shade * 0.9)
     gh, gw = st.ground.shape[:2]
     ys = lay.facade_left + (np.arange(gh) + 0.5) / GROUND_PPM
     s_idx = np.minimum((np.arange(gw) / GROUND_PPM).astype(int), len(reach) - 1)
-    gmask = ys[:, None] < reach[s_idx][None, :]
-    ground = _tint(st.ground, gmask, shade, sunlit)
+    ground = _shade(st.ground, ys[:, None] < reach[s_idx][None, :], shade)
     # right façade: shadowed below z = (reach - facade_right) / k
     rh, rw = st.right.shape[:2]
     s_idx = np.minimum((np.arange(rw) / FACADE_PPM).astype(int), len(reach) - 1)
     z_line = (reach[s_idx] - lay.facade_right) / k
     zs = FACADE_H - (np.arange(rh) + 0.5) / FACADE_PPM
-    rmask = zs[:, None] < z_line[None, :]
-    right = _tint(st.right, rmask, shade, sunlit)
+    right = _shade(st.right, zs[:, None] < z_line[None, :], shade)
     return right, left, ground
 
 
-def _tint(bgra: np.ndarray, mask: np.ndarray, shade: np.ndarray, sunlit: np.ndarray) -> np.ndarray:
+def _shade(bgra: np.ndarray, mask: np.ndarray | None, gain: np.ndarray) -> np.ndarray:
+    """Colour times ``gain`` where ``mask`` (everywhere if None); only the rows that hold
+    shadow are multiplied."""
+    scalar = tuple(float(g) for g in gain) + (1.0,)
+    if mask is None:
+        return cv2.multiply(bgra, scalar)
     out = bgra.copy()
-    color = np.ascontiguousarray(bgra[..., :3])
-    lit = cv2.multiply(color, tuple(float(g) for g in sunlit) + (0.0,))
-    dark = cv2.multiply(color, tuple(float(g) for g in shade) + (0.0,))
-    np.copyto(lit, dark, where=mask[..., None])
-    out[..., :3] = lit
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size:
+        r0, r1 = int(rows[0]), int(rows[-1]) + 1
+        np.copyto(out[r0:r1], cv2.multiply(bgra[r0:r1], scalar), where=mask[r0:r1, :, None])
     return out
 
 
@@ -283,8 +286,9 @@ def render_frame(lit: LitStreet, cam: Camera, pose: Pose, sky_rng: np.random.Gen
     """Paint one BGR uint8 view of the lit street from ``pose``."""
     light = lit.lighting
     if lit.sky is None or lit.sky.shape[:2] != (cam.height, cam.width):
-        lit.sky = tx.sky(cam.height, cam.width, light.sky_top, light.sky_bottom,
-                         sky_rng if sky_rng is not None else np.random.default_rng(0), light.clouds)
+        sky = tx.sky(cam.height, cam.width, light.sky_top, light.sky_bottom,
+                     sky_rng if sky_rng is not None else np.random.default_rng(0), light.clouds)
+        lit.sky = np.clip(sky + 0.5, 0, 255).astype(np.uint8)
     view = View(cam, pose, light.haze_bgr, light.haze_m)
     view.canvas[:] = lit.sky
     for plane in lit.background:

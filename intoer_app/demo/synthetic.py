@@ -113,19 +113,19 @@ class SyntheticWalk:
             w.writerows(self.landmarks)
         return path
 
-    def write_folders(self, out_dir: str | Path, ext: str = ".png") -> dict[str, Path]:
-        """Write ``route/``, ``query/`` (zero-padded image names, so sorted order is walk
-        order), ``gt_query_route.csv`` and ``landmarks.csv`` under ``out_dir``."""
+    def write_folders(self, out_dir: str | Path, ext: str = ".png") -> tuple[Path, Path]:
+        """Write the traverses as ``out_dir/route/`` and ``out_dir/query/`` image folders
+        (zero-padded names, so sorted order is walk order; PNG is lossless) and return
+        the two folders. Ground truth and landmarks have their own writers."""
         out = Path(out_dir)
-        paths = {"route": out / "route", "query": out / "query"}
-        for key, frames in (("route", self.route_frames), ("query", self.query_frames)):
-            paths[key].mkdir(parents=True, exist_ok=True)
+        dirs = (out / "route", out / "query")
+        for folder, frames in zip(dirs, (self.route_frames, self.query_frames)):
+            folder.mkdir(parents=True, exist_ok=True)
             for i, img in enumerate(frames):
-                if not cv2.imwrite(str(paths[key] / f"{i:05d}{ext}"), img):
-                    raise OSError(f"{paths[key] / f'{i:05d}{ext}'}: could not write image")
-        paths["gt"] = self.write_gt_csv(out / "gt_query_route.csv")
-        paths["landmarks"] = self.write_landmarks_csv(out / "landmarks.csv")
-        return paths
+                path = folder / f"{i:05d}{ext}"
+                if not cv2.imwrite(str(path), img):
+                    raise OSError(f"{path}: could not write image")
+        return dirs
 
 
 def query_positions(n_route: int, step_m: float, plan: WalkPlan) -> list[float]:
@@ -207,11 +207,11 @@ def generate_walk(
 
     route_s = [i * step_m for i in range(n_route)]
     route_frames = []
-    noise_rng = np.random.default_rng([seed, 2])
+    sensor = _Sensor(np.random.default_rng([seed, 2]), (height, width, 3))
     for i, s in enumerate(route_s):
         pose = Pose(s, 0.0, 1.40, 0.015 * math.sin(i * 0.7), 0.04 + 0.01 * math.sin(i * 0.45))
         img = render_frame(lit_route, route_cam, pose, sky_rng)
-        route_frames.append(_sensor(img, noise_rng, 2.0))
+        route_frames.append(sensor.plain(img))
 
     query_s = query_positions(n_route, step_m, plan)
     query_frames = []
@@ -231,10 +231,7 @@ def generate_walk(
             img = render_frame(lit_query, query_cam, Pose(s, lateral, look.height_m, yaw, pitch), sky_rng)
         speed = 0.0 if prev is None or math.isnan(s) or math.isnan(prev) else (s - prev) / step_m
         prev = s
-        if look.grade:
-            img = _grade(img, noise_rng, blur=speed > 1.2)
-        else:
-            img = _sensor(img, noise_rng, 2.0)
+        img = sensor.graded(img, blur=speed > 1.2) if look.grade else sensor.plain(img)
         query_frames.append(img)
 
     landmarks = []
@@ -263,17 +260,29 @@ def _thin_doors(landmarks: list[tuple[int, str, str]], min_gap: int) -> list[tup
     return out
 
 
-def _sensor(img: np.ndarray, rng: np.random.Generator, sigma: float) -> np.ndarray:
-    noise = rng.normal(0.0, sigma, img.shape).astype(np.float32)
-    return np.clip(img.astype(np.float32) + noise, 0, 255).astype(np.uint8)
+class _Sensor:
+    """Camera noise and the repeat walk's colour grade, cheap per frame: noise comes from
+    a small seeded bank of fields (random offsets), the grade from a lookup table."""
 
+    def __init__(self, rng: np.random.Generator, shape: tuple[int, int, int], bank: int = 4) -> None:
+        self.rng = rng
+        h, w, c = shape
+        self.noise = rng.standard_normal((bank, h + h // 2, w + w // 2, c), dtype=np.float32)
+        x = np.arange(256, dtype=np.float32) / 255.0
+        # late afternoon: darker, gamma, warm cast (BGR gains)
+        lut = np.stack([np.power(x, 1.25) * g for g in (0.74, 0.83, 0.94)], axis=-1) * 255.0
+        self.lut = np.clip(lut + 0.5, 0, 255).astype(np.uint8)[None]  # (1, 256, 3)
 
-def _grade(img: np.ndarray, rng: np.random.Generator, blur: bool) -> np.ndarray:
-    """Late-afternoon camera: darker, gamma, warm cast, more noise; motion blur when fast."""
-    x = img.astype(np.float32) * (1.0 / 255.0)
-    x = np.power(x, 1.25) * np.array([0.80, 0.90, 1.02], np.float32) * 0.92
-    x = x * 255.0 + rng.normal(0.0, 3.0, img.shape).astype(np.float32)
-    out = np.clip(x, 0, 255).astype(np.uint8)
-    if blur:
-        out = cv2.blur(out, (5, 1))
-    return out
+    def _noise(self, h: int, w: int, sigma: float) -> np.ndarray:
+        k = int(self.rng.integers(len(self.noise)))
+        y, x = (int(v) for v in self.rng.integers(0, [h // 2 + 1, w // 2 + 1]))
+        return self.noise[k, y : y + h, x : x + w] * sigma
+
+    def plain(self, img: np.ndarray, sigma: float = 2.0) -> np.ndarray:
+        h, w = img.shape[:2]
+        return np.clip(img + self._noise(h, w, sigma), 0, 255).astype(np.uint8)
+
+    def graded(self, img: np.ndarray, blur: bool, sigma: float = 3.0) -> np.ndarray:
+        """Late-afternoon camera: darker, gamma, warm cast, more noise; motion blur when fast."""
+        out = self.plain(cv2.LUT(img, self.lut), sigma)
+        return cv2.blur(out, (5, 1)) if blur else out

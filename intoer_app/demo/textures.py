@@ -215,8 +215,10 @@ class Facade:
             self.rect(px, 1.0, px + 0.7, 2.0, bgr(rng.random(), 0.7, 0.9))
             self.rect(px + 0.1, 1.6, px + 0.6, 1.8, bgr(rng.random(), 0.9, 0.3))
 
-    def bgra(self) -> np.ndarray:
-        return np.dstack([self.img, self.alpha])
+    def bgra(self, mirror: bool = False) -> np.ndarray:
+        """The texture as BGRA; ``mirror`` flips it left-right (for walls seen facing +y)."""
+        out = cv2.merge([*cv2.split(self.img), self.alpha])
+        return cv2.flip(out, 1) if mirror else out
 
 
 def draw_facade(length_m: float, height_m: float, ppm: float, rng: np.random.Generator,

@@ -55,10 +55,12 @@ def record_route(frames: Iterable[Frame], embedder, out: Path, *, camera: str = 
                     writer.add_landmark(idx, lm.kind, lm.label)
     except BaseException:
         writer.abort()
+        if writer.n_frames == 0:
+            _remove_route_file(Path(out))
         raise
     if writer.n_frames < 2:
         writer.abort()
-        Path(out).unlink(missing_ok=True)
+        _remove_route_file(Path(out))
         raise CaptureError(f"{camera or out}: only {writer.n_frames} usable frames; nothing recorded")
     n_landmarks = 0
     for lm in landmarks:
@@ -75,3 +77,9 @@ def _nearest_index(seq_to_index: dict[int, int], seq: int) -> int:
         return seq_to_index[seq]
     nearest = min(seq_to_index, key=lambda s: abs(s - seq))
     return seq_to_index[nearest]
+
+
+def _remove_route_file(path: Path) -> None:
+    """Remove a route file that holds no frames (nothing of value is lost)."""
+    for p in (path, Path(f"{path}-wal"), Path(f"{path}-shm")):
+        p.unlink(missing_ok=True)
