@@ -30,11 +30,14 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", default=",".join(PAIRS))
     ap.add_argument("--out", type=Path, default=Path("/tmp/intoer_study/compression.json"))
+    ap.add_argument("--pool-cuts", default="11", help="further cuts (blocks joined by +) studied from the "
+                    "8192-value pools, D <= 8192 (e.g. 11 or 11+12)")
     a = ap.parse_args(argv)
     pairs = [p for p in a.pairs.split(",") if p]
     sets = sorted({s for p in pairs for s in sc.PAIRS[p][:2]})
     sc.ensure_features(sets)
-    full = {s: sc.load_features(s)["full"] for s in sets}
+    feats = {s: sc.load_features(s) for s in sets}
+    full = {s: f["full"] for s, f in feats.items()}
     valid = {s: sc.app_codes(s)[1] for s in sets}  # skip the frames the app skips
     perm = np.random.default_rng(sc_seed := 7).permutation(next(iter(full.values())).shape[1])
     params = FlowParams(solver="dp")
@@ -49,7 +52,20 @@ def main(argv=None) -> int:
                                           valid=(valid[db_name], valid[q_name]))
         print(f"D={d}: " + " ".join(f"{p} F1 {sc.fmt(res[str(d)][p]['f1'], 2)} {res[str(d)][p]['ms_per_query']:.1f}ms"
                                     for p in pairs), file=sys.stderr, flush=True)
+    pool_res: dict = {}
+    for cut in [c for c in a.pool_cuts.split(",") if c]:
+        blocks = tuple(int(v) for v in cut.split("+"))
+        for d in (8192, 4096, 2048, 1024):
+            for p in pairs:
+                db_name, q_name, _ = sc.PAIRS[p]
+                db, q = sc.select(feats[db_name], blocks, d), sc.select(feats[q_name], blocks, d)
+                pool_res.setdefault(f"{cut} D={d}", {})[p] = sc.run(
+                    "online", db, q, sc.gt_for(p), params, valid=(valid[db_name], valid[q_name]))
+            print(f"cut {cut} D={d}: " + " ".join(f"{sc.fmt(pool_res[f'{cut} D={d}'][p]['f1'], 2)}" for p in pairs),
+                  file=sys.stderr, flush=True)
+    res.update({f"blocks {k}": v for k, v in pool_res.items()})
     sc.write_json(a.out, {"seed": sc_seed, "rows": res})
+    print("blocks 7+10 unless named; cells recall@1 / online F1\n")
     print("| D | " + " | ".join(pairs) + " | mean F1 | ms/query (mean) |\n|" + "---|" * (len(pairs) + 3))
     for d, r in res.items():
         f1 = [r[p]["f1"] or 0 for p in pairs]

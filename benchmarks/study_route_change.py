@@ -46,6 +46,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", default=",".join(PAIRS))
     ap.add_argument("--out", type=Path, default=Path("/tmp/intoer_study/route_change.json"))
+    ap.add_argument("--fp32-cut", default=None, metavar="BLOCKS",
+                    help="use fp32 study features of this cut (e.g. 11 or 11+15, 8192 values) "
+                         "instead of the shipped int8 model")
     a = ap.parse_args(argv)
     from intoer_app.embed.embedder import Embedder
 
@@ -53,6 +56,12 @@ def main(argv=None) -> int:
     res: dict = {}
     for pair in [p for p in a.pairs.split(",") if p]:
         data = sc.app_pair(pair, emb)
+        if a.fp32_cut:
+            blocks = tuple(int(v) for v in a.fp32_cut.split("+"))
+            db_name, q_name, _ = sc.PAIRS[pair]
+            sc.ensure_features([db_name, q_name])
+            data = (sc.select(sc.load_features(db_name), blocks), sc.select(sc.load_features(q_name), blocks),
+                    *data[2:])
         for proto, drop in protocols(pair, data[0].shape[0]).items():
             for name, (kind, params) in MATCHERS.items():
                 m = sc.run_app(kind, data, params, drop)

@@ -10,6 +10,7 @@ import pytest
 
 from intoer_app.capture.replay import list_images, read_image
 from intoer_app.demo.synthetic import SyntheticWalk, WalkPlan, generate_walk, ground_truth, query_positions
+from intoer_app.errors import ConfigError
 from intoer_app.evaluation.metrics import load_gt
 from intoer_app.route.landmarks import read_landmarks
 
@@ -51,7 +52,7 @@ def test_other_seed_and_size_give_another_street(walk: SyntheticWalk) -> None:
 
 
 def test_too_short_a_route_is_refused() -> None:
-    with pytest.raises(ValueError, match="n_route"):
+    with pytest.raises(ConfigError, match="n_route"):
         generate_walk(n_route=10)
 
 

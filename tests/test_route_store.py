@@ -107,3 +107,19 @@ def test_landmarks_file(tmp_path):
     f.write_text("x,door\n")
     with pytest.raises(RouteFileError, match=r"lm.txt:1"):
         read_landmarks(f)
+
+
+def test_full_disk_stops_cleanly_and_keeps_committed_frames(tmp_path):
+    """SQLITE_FULL (here from a page cap, the same error a full card gives) ends the
+    recording with one clear error; what was committed before stays readable."""
+    path = tmp_path / "r.sqlite"
+    w = RouteWriter(path, manifest_sha256="a" * 64, dim=4096, commit_interval_s=0.0)
+    w._db.execute("PRAGMA max_page_count = 60")
+    rng = np.random.default_rng(0)
+    with pytest.raises(RouteFileError, match="cannot write the route") as err:
+        for i in range(1000):
+            w.add_frame(i * 0.1, rng.integers(0, 256, 4096, dtype=np.uint8))
+    kept = route_summary(path)["frames"]
+    assert kept > 0 and f"{kept} frames kept" in str(err.value)
+    finish_route(path, _decode)
+    assert len(load_route(path)) == kept

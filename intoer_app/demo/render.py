@@ -111,9 +111,6 @@ class View:
         d = p - self.eye
         return np.array([d @ self.right, -(d @ self.up), d @ self.fwd])
 
-    def project(self, pc: np.ndarray) -> tuple[float, float]:
-        return self.cx + self.f * pc[0] / pc[2], self.cy + self.f * pc[1] / pc[2]
-
     def draw(self, plane: Plane) -> None:
         """Paint ``plane`` over the canvas (caller orders planes back to front)."""
         o = np.array(plane.origin)

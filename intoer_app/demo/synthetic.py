@@ -22,9 +22,8 @@ import cv2
 import numpy as np
 
 from intoer_app.demo.render import Camera, Pose
-from intoer_app.demo.street import (
-    RESIDENTIAL, Lighting, StreetTextures, build_street, light_street, render_frame,
-)
+from intoer_app.demo.street import RESIDENTIAL, Lighting, build_street, light_street, render_frame
+from intoer_app.errors import ConfigError
 
 ROUTE_LIGHT = Lighting()
 QUERY_LIGHT = Lighting(
@@ -189,7 +188,7 @@ def generate_walk(
     """Render the route (``n_route`` frames, one every ``step_m`` metres) and the repeat
     walk with its detour. Deterministic in all arguments."""
     if n_route < 30:
-        raise ValueError(f"n_route={n_route}: the walk needs at least 30 route frames")
+        raise ConfigError(f"synthetic walk: n_route={n_route}, the walk needs at least 30 route frames")
     rng = np.random.default_rng(seed)
     route_len = (n_route - 1) * step_m
     length = route_len + 70.0

@@ -329,58 +329,21 @@ class RealtimeLoop:
             self.session.event(t, kind, value, frame=self._last_seq)
 
 
-@dataclass
-class ReplayLog:
-    """What a session replay produced, in the order the core produced it."""
-
-    cues: list[Cue] = field(default_factory=list)
-    positions: list[tuple[int, Any]] = field(default_factory=list)  # (seq, MatchResult|None)
-    frames: int = 0
-
-
 NAV_MARKERS = ("nav_start", "nav_finish")
 
 
-def replay_session(camera, core, say: Callable[[Cue], None] | None = None) -> ReplayLog:
+def replay_session(camera, core, say: Callable[[Cue], None] | None = None):
     """Re-run ``core`` over a ``SessionCamera`` exactly as ``RealtimeLoop`` ran it live.
 
     Every recorded frame is embedded and localized (the live run recorded only the frames
     it processed), and each recorded event is applied after the frame it followed live,
-    with its recorded time, so the cues and positions come out identical.
+    with its recorded time, so the cues and positions come out identical. Returns the
+    ``WalkLog`` of ``nav/walk.run_walk``, the one synchronous driver of the core.
     """
-    out = ReplayLog()
+    from intoer_app.capture.camera import frames
+    from intoer_app.nav.walk import run_walk
+
     events = camera.events_after()
     marks = {ev.kind: ev.time for evs in events.values() for ev in evs if ev.kind in NAV_MARKERS}
-
-    def emit(cues: list[Cue]) -> None:
-        for cue in cues:
-            out.cues.append(cue)
-            if say is not None:
-                say(cue)
-
-    def apply(seq: int) -> None:
-        for ev in events.get(seq, []):
-            if ev.kind == "button":
-                emit(core.on_button(ev.value, ev.time))
-            elif ev.kind in ("camera_lost", "camera_back"):
-                emit(core.on_camera_event(ev.kind, ev.time))
-
-    camera.open()
-    try:
-        first = camera.read()
-        t0 = marks.get("nav_start", first.timestamp if first is not None else 0.0)
-        emit(core.start(t0))
-        apply(-1)
-        frame, last_t = first, t0
-        while frame is not None:
-            step = core.localize(frame, core.embed(frame))
-            out.positions.append((frame.seq, step.match))
-            out.frames += 1
-            emit(step.cues)
-            apply(frame.seq)
-            last_t = frame.timestamp
-            frame = camera.read()
-        emit(core.finish(marks.get("nav_finish", last_t)))
-    finally:
-        camera.close()
-    return out
+    return run_walk(frames(camera), core, say, events=events,
+                    start_time=marks.get("nav_start"), finish_time=marks.get("nav_finish"))

@@ -15,6 +15,15 @@ from intoer_app.nav.core import NavigationCore, StepResult
 from intoer_app.speak.cue import Cue
 
 
+@dataclass(frozen=True)
+class WalkEvent:
+    """Something that happened between frames: a button press or a camera link change."""
+
+    time: float
+    kind: str  # "button" | "camera_lost" | "camera_back"
+    value: str = ""  # for buttons: "repeat" | "where_am_i"
+
+
 @dataclass
 class WalkLog:
     """Everything a walk produced, in order."""
@@ -26,6 +35,14 @@ class WalkLog:
     def matches(self) -> list[MatchResult | None]:
         return [s.match for s in self.steps]
 
+    @property
+    def positions(self) -> list[tuple[int, MatchResult | None]]:
+        return [(s.seq, s.match) for s in self.steps]
+
+    @property
+    def frames(self) -> int:
+        return len(self.steps)
+
     def predicted_indices(self) -> list[int]:
         """Route index per frame, -1 for off route or skipped (the eval format)."""
         return [-1 if s.match is None or s.match.route_index is None else s.match.route_index
@@ -34,13 +51,21 @@ class WalkLog:
 
 def run_walk(frames: Iterable[Frame], core: NavigationCore,
              say: Callable[[Cue], None] | None = None,
-             buttons: dict[int, list[str]] | None = None) -> WalkLog:
+             buttons: dict[int, list[str]] | None = None,
+             events: dict[int, list] | None = None,
+             start_time: float | None = None, finish_time: float | None = None) -> WalkLog:
     """Feed every frame through ``core``; ``say`` receives each cue as it is issued.
 
-    ``buttons`` maps a frame sequence number to button events pressed at that frame,
-    so a recorded session replays its presses at the same moments.
+    ``events`` maps a frame sequence number to the events (``WalkEvent``-like: time,
+    kind, value) that happened right after that frame (-1: right after the start), so a
+    recorded session replays its presses and camera drops at the same moments and with
+    their recorded times. ``buttons`` is the shorthand for button presses only, timed at
+    their frame. ``start_time``/``finish_time`` default to the first/last frame's time.
     """
     log = WalkLog()
+    pending = {seq: list(evs) for seq, evs in (events or {}).items()}
+    for seq, presses in (buttons or {}).items():
+        pending.setdefault(seq, []).extend(WalkEvent(float("nan"), "button", p) for p in presses)
 
     def emit(cues: list[Cue]) -> None:
         for cue in cues:
@@ -48,18 +73,27 @@ def run_walk(frames: Iterable[Frame], core: NavigationCore,
             if say is not None:
                 say(cue)
 
+    def apply(seq: int, t: float) -> None:
+        for ev in pending.get(seq, []):
+            at = t if ev.time != ev.time else ev.time  # NaN: at the frame's time
+            if ev.kind == "button":
+                emit(core.on_button(ev.value, at))
+            elif ev.kind in ("camera_lost", "camera_back"):
+                emit(core.on_camera_event(ev.kind, at))
+
     t = 0.0
     started = False
     for frame in frames:
-        t = frame.timestamp
         if not started:
+            t = frame.timestamp if start_time is None else start_time
             emit(core.start(t))
+            apply(-1, t)
             started = True
+        t = frame.timestamp
         step = core.step(frame)
         log.steps.append(step)
         emit(step.cues)
-        for event in (buttons or {}).get(frame.seq, []):
-            emit(core.on_button(event, t))
+        apply(frame.seq, t)
     if started:
-        emit(core.finish(t))
+        emit(core.finish(t if finish_time is None else finish_time))
     return log

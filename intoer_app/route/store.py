@@ -7,6 +7,7 @@ never corrupts what is already there. Reading the whole route back is one query.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sqlite3
 import time
@@ -73,6 +74,8 @@ class RouteWriter:
         self._interval = commit_interval_s
         self._last_commit = time.monotonic()
         self.n_frames = 0
+        self.n_committed = 0
+        self._closed = False
 
     def add_frame(self, timestamp: float, code: np.ndarray, thumbnail_jpeg: bytes | None = None,
                   gnss: GnssFix | None = None) -> int:
@@ -82,37 +85,60 @@ class RouteWriter:
             raise ValueError(f"descriptor shape {code.shape} != ({self.dim},)")
         idx = self.n_frames
         g = gnss
-        self._db.execute(
-            "INSERT INTO frames VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
-            (idx, float(timestamp), code.tobytes(), thumbnail_jpeg,
-             g.lat if g else None, g.lon if g else None, g.quality if g else None,
-             g.satellites if g else None, g.hdop if g else None),
-        )
-        self.n_frames += 1
-        self._maybe_commit()
+        with self._storage_errors():
+            self._db.execute(
+                "INSERT INTO frames VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                (idx, float(timestamp), code.tobytes(), thumbnail_jpeg,
+                 g.lat if g else None, g.lon if g else None, g.quality if g else None,
+                 g.satellites if g else None, g.hdop if g else None),
+            )
+            self.n_frames += 1
+            self._maybe_commit()
         return idx
 
     def add_landmark(self, frame_index: int, kind: str, label: str) -> None:
-        self._db.execute("INSERT INTO landmarks VALUES (?, ?, ?)", (int(frame_index), kind, label))
-        self._maybe_commit()
+        with self._storage_errors():
+            self._db.execute("INSERT INTO landmarks VALUES (?, ?, ?)", (int(frame_index), kind, label))
+            self._maybe_commit()
 
     def _maybe_commit(self) -> None:
         now = time.monotonic()
         if now - self._last_commit >= self._interval:
             self._db.commit()
             self._last_commit = now
+            self.n_committed = self.n_frames
+
+    @contextlib.contextmanager
+    def _storage_errors(self):
+        """A full disk (or a failing card) stops the recording with one clear line;
+        every frame committed before it stays in the file."""
+        try:
+            yield
+        except sqlite3.Error as exc:
+            self.n_frames = self.n_committed
+            self.abort()
+            raise RouteFileError(
+                f"{self.path}: cannot write the route ({exc}); recording stopped with "
+                f"{self.n_committed} frames kept (finish it with `intoer route finish`)") from None
 
     def finish(self, decode) -> Path:
         """Commit, compute route statistics with ``decode`` (codes -> float), close."""
-        self._db.commit()
+        with self._storage_errors():
+            self._db.commit()
         self._db.close()
+        self._closed = True
         finish_route(self.path, decode)
         return self.path
 
     def abort(self) -> None:
         """Commit what was recorded and close without statistics (file stays resumable)."""
+        if self._closed:
+            return
+        self._closed = True
         try:
             self._db.commit()
+        except sqlite3.Error:
+            self._db.rollback()
         finally:
             self._db.close()
 

@@ -1,0 +1,470 @@
+"""Guidance measurements: what a blind user would HEAR on real walks that leave the route.
+
+    nice .venv/bin/python benchmarks/guidance_walks.py            # all walks, writes docs
+    nice .venv/bin/python benchmarks/guidance_walks.py --only gp_detour_day --no-docs -v
+
+Every walk runs the real pipeline: a route file is recorded on disk (``record_route``)
+from the kept frames of one traverse, with synthetic landmarks ("door 1", ...) every 40
+route frames, then ``build_pipeline`` + ``run_walk`` navigate another traverse (real
+image decoding, the shipped int8 model, the shipped matcher and cue policy defaults).
+"Where am I?" is pressed every 10 query frames. Each cue is then scored against the
+dataset's ground truth (see ``docs/guidance.md`` for the definitions):
+
+* position claims (progress, where-am-I answers with a position, "back on route",
+  "on route", "arrived"): correct when the policy's position at that moment lies in the
+  query's true route range (the range already holds the dataset's tolerance);
+* landmark "reached": the landmark frame lies in the true range; "ahead": the landmark
+  is not behind the true range and at most ``landmark_ahead_s`` (at the recorded pace)
+  plus the landmark-ahead frame count ahead of it;
+* "off route": correct when the query truly has no route match at that frame;
+* delays from the first truly-off frame to "off route" and from the first truly-on frame
+  after it (or the walk's start) to "back on route"/"on route".
+
+Frames are assumed ``FPS`` apart (Gardens Point frames are about 1 s apart in reality).
+Embeddings are cached in memory per image (the same real model output each time), so
+the several routes cut from one traverse do not re-run the network.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from intoer_app.capture.camera import frames as camera_frames  # noqa: E402
+from intoer_app.capture.replay import ImageFolderCamera  # noqa: E402
+from intoer_app.evaluation.metrics import GroundTruth, load_gt  # noqa: E402
+from intoer_app.nav.assemble import build_pipeline  # noqa: E402
+from intoer_app.nav.policy import PolicySettings  # noqa: E402
+from intoer_app.nav.walk import run_walk  # noqa: E402
+from intoer_app.route.model import Landmark  # noqa: E402
+from intoer_app.route.recorder import record_route  # noqa: E402
+from intoer_app.speak.cue import CueKind  # noqa: E402
+
+DATA = Path(os.environ.get("INTOER_DATASETS", REPO.parent / "shared" / "datasets"))
+GP = DATA / "gardens_point_walking"
+COR = DATA / "corridor"
+NL = DATA / "nordland_seqslam_64x32"
+FPS = 1.0  # assumed frame rate of every traverse (seconds per frame = 1 / FPS)
+LANDMARK_EVERY, LANDMARK_FIRST = 40, 20
+WHERE_EVERY = 10
+TARGET_OFF, TARGET_BACK = 5, 10  # frames
+
+
+@dataclass(frozen=True)
+class Walk:
+    """One route + one query walk. ``seg``: original frame range used from both traverses
+    (both aligned); ``drop``: original route frames [a, b) left out of the route."""
+
+    name: str
+    route_dir: Path
+    query_dir: Path
+    gt_csv: Path
+    seg: tuple[int, int]
+    drop: tuple[int, int] | None = None
+    route_end: int | None = None  # route = seg start .. route_end (exclusive) only
+    gt_in_route_numbering: bool = False  # GT csv already numbers the cut route
+    group: str = ""
+
+
+def walks() -> list[Walk]:
+    gpa, gpo = GP / "gt_aligned_pm2.csv", GP / "gt_offroute_db_first100.csv"
+    dl, dr, nr = GP / "day_left", GP / "day_right", GP / "night_right"
+    cor = (COR / "ref", COR / "query", COR / "gt_query_ref.csv")
+    nl = (NL / "summer", NL / "winter", NL / "gt_winter_summer.csv")
+    nl_seg = (202, 502)  # 300 frames past the dark start (as benchmarks/study_common.py)
+    out = []
+    for q, tag in ((dr, "day"), (nr, "night")):
+        out += [
+            Walk(f"gp_full_{tag}", dl, q, gpa, (0, 200), group="a"),
+            Walk(f"gp_detour_{tag}", dl, q, gpa, (0, 200), drop=(80, 120), group="a"),
+            Walk(f"gp_offroute_{tag}", dl, q, gpo, (0, 200), route_end=100,
+                 gt_in_route_numbering=True, group="b"),
+            Walk(f"gp_first_third_{tag}", dl, q, gpa, (0, 200), drop=(0, 66), group="c"),
+        ]
+    out += [
+        Walk("corridor_detour", *cor, (0, 111), drop=(44, 66), group="c"),
+        Walk("corridor_first_third", *cor, (0, 111), drop=(0, 37), group="c"),
+        Walk("nordland_detour", *nl, nl_seg, drop=(322, 382), group="c"),
+        Walk("nordland_first_third", *nl, nl_seg, drop=(202, 302), group="c"),
+    ]
+    return out
+
+
+class CachedEmbedder:
+    """The real embedder with per-image memoization (identical outputs, computed once)."""
+
+    def __init__(self, inner) -> None:
+        self._inner = inner
+        self._cache: dict[bytes, np.ndarray] = {}
+
+    def embed(self, image: np.ndarray) -> np.ndarray:
+        key = hashlib.blake2b(image.tobytes(), digest_size=16,
+                              person=str(image.shape).encode()[:16]).digest()
+        if key not in self._cache:
+            self._cache[key] = self._inner.embed(image)
+        return self._cache[key]
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+
+def seq_frames(folder: Path, keep) -> "iter":
+    """Frames of a folder whose sequence number is in ``keep`` (original indices)."""
+    keep = set(int(k) for k in keep)
+    for f in camera_frames(ImageFolderCamera(folder, fps=FPS)):
+        if f.seq in keep:
+            yield f
+        elif f.seq > max(keep):
+            return
+
+
+def route_frames(w: Walk) -> np.ndarray:
+    a, b = w.seg
+    idx = np.arange(a, w.route_end if w.route_end is not None else b)
+    if w.drop is not None:
+        idx = idx[(idx < w.drop[0]) | (idx >= w.drop[1])]
+    return idx
+
+
+def ground_truth(w: Walk, kept: np.ndarray) -> GroundTruth:
+    gt = load_gt(w.gt_csv)
+    a, b = w.seg
+    sub = GroundTruth(gt.lo[a:b], gt.hi[a:b])
+    if w.gt_in_route_numbering:
+        return sub
+    return sub.restrict(kept)
+
+
+def synthetic_landmarks(kept: np.ndarray, seg_start: int) -> list[Landmark]:
+    """A landmark every LANDMARK_EVERY original frames (on kept frames only)."""
+    out, k = [], 0
+    kept_set = set(kept.tolist())
+    for f in range(seg_start + LANDMARK_FIRST, int(kept.max()) - 2, LANDMARK_EVERY):
+        k += 1
+        if f in kept_set:
+            out.append(Landmark(int(f), "door", f"door {k}"))
+    return out
+
+
+@dataclass
+class Heard:
+    q: int  # query frame (walk step)
+    kind: str
+    text: str
+    pos: int | None  # policy position when the cue was issued
+    verdict: str = ""  # correct | wrong | none (no claim)
+    why: str = ""
+
+
+@dataclass
+class WalkResult:
+    walk: Walk
+    n_route: int
+    n_query: int
+    gt_lo: np.ndarray
+    gt_hi: np.ndarray
+    pred: np.ndarray
+    conf: np.ndarray
+    state: list[str]
+    position: list[int | None]
+    heard: list[Heard]
+    landmarks: list[Landmark]
+    seconds: float
+    scores: dict = field(default_factory=dict)
+
+
+def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path) -> WalkResult:
+    t0 = time.perf_counter()
+    kept = route_frames(w)
+    gt = ground_truth(w, kept)
+    lms = synthetic_landmarks(kept, w.seg[0])
+    route_path = tmp / f"{w.name}.sqlite"
+    record_route(seq_frames(w.route_dir, kept), embedder, route_path, landmarks=lms,
+                 name=w.name, camera=f"folder:{w.route_dir}")
+    pipe = build_pipeline(route_path, embedder=embedder, policy=settings)
+    policy = pipe.core.policy
+    qseq = list(range(*w.seg))
+    state: list[str] = []
+    position: list[int | None] = []
+    heard: list[Heard] = []
+    step = {"q": -1}
+
+    def feed():
+        for f in seq_frames(w.query_dir, qseq):
+            if step["q"] >= 0:
+                state.append(policy.state)
+                position.append(policy.position)
+            step["q"] += 1
+            yield f
+        state.append(policy.state)
+        position.append(policy.position)
+
+    def say(cue):
+        heard.append(Heard(max(step["q"], 0), cue.kind.value, cue.text, policy.position))
+
+    buttons = {s: ["where_am_i"] for s in qseq[WHERE_EVERY - 1::WHERE_EVERY]}
+    log = run_walk(feed(), pipe.core, say=say, buttons=buttons)
+    pred = np.array(log.predicted_indices())
+    conf = np.array([s.match.confidence if s.match else 0.0 for s in log.steps])
+    if len(pred) != len(gt):
+        raise SystemExit(f"{w.name}: {len(pred)} walk steps for {len(gt)} GT rows")
+    res = WalkResult(w, len(kept), len(pred), gt.lo, gt.hi, pred, conf, state, position,
+                     heard, list(pipe.route.landmarks), time.perf_counter() - t0)
+    res.scores = score(res, settings)
+    return res
+
+
+# ----------------------------------------------------------------------------- scoring
+POSITION_KINDS = {CueKind.PROGRESS.value, CueKind.BACK_ON_ROUTE.value, CueKind.ARRIVED.value}
+
+
+def score(r: WalkResult, s: PolicySettings) -> dict:
+    lo, hi = r.gt_lo, r.gt_hi
+    on = lo >= 0
+    horizon = int(np.ceil(s.landmark_ahead_s * FPS)) + s.landmark_ahead_frames
+    by_label = {lm.label: lm.frame_index for lm in r.landmarks}
+    for h in r.heard:
+        q = min(h.q, len(lo) - 1)
+        k = h.kind
+        if k == CueKind.OFF_ROUTE.value:
+            h.verdict = "correct" if not on[q] else "wrong"
+            h.why = "truly off" if not on[q] else f"truly at {lo[q]}..{hi[q]}"
+        elif k in POSITION_KINDS or (k == CueKind.WHERE_AM_I.value and "percent" in h.text):
+            ok = on[q] and h.pos is not None and lo[q] <= h.pos <= hi[q]
+            h.verdict = "correct" if ok else "wrong"
+            h.why = f"said {h.pos}, truly {lo[q]}..{hi[q]}"
+        elif k == CueKind.WHERE_AM_I.value and h.text.startswith("Off route"):
+            h.verdict = "correct" if not on[q] else "wrong"
+            h.why = "truly off" if not on[q] else f"truly at {lo[q]}..{hi[q]}"
+        elif k in (CueKind.LANDMARK_REACHED.value, CueKind.LANDMARK_AHEAD.value):
+            label = next((lab for lab in by_label if lab in h.text.lower()), None)
+            f = by_label.get(label)
+            if f is None:
+                h.verdict, h.why = "wrong", "unknown landmark"
+            elif k == CueKind.LANDMARK_REACHED.value:
+                ok = on[q] and lo[q] <= f <= hi[q]
+                h.verdict = "correct" if ok else "wrong"
+                h.why = f"{label} at {f}, truly {lo[q]}..{hi[q]}"
+            else:
+                ok = on[q] and f >= lo[q] and f - hi[q] <= horizon
+                h.verdict = "correct" if ok else "wrong"
+                h.why = f"{label} at {f}, truly {lo[q]}..{hi[q]}, horizon {horizon}"
+        else:
+            h.verdict = "none"
+
+    def frac(kinds):
+        sel = [h for h in r.heard if h.verdict != "none" and kinds(h)]
+        return sum(h.verdict == "correct" for h in sel), len(sel)
+
+    is_pos = lambda h: h.kind in POSITION_KINDS or (h.kind == CueKind.WHERE_AM_I.value  # noqa: E731
+                                                     and "percent" in h.text)
+    is_lm = lambda h: h.kind in (CueKind.LANDMARK_REACHED.value, CueKind.LANDMARK_AHEAD.value)  # noqa: E731
+    off_q = [h.q for h in r.heard if h.kind == CueKind.OFF_ROUTE.value]
+    back_q = [h.q for h in r.heard if h.kind == CueKind.BACK_ON_ROUTE.value]
+    leaves = [q for q in range(1, len(on)) if on[q - 1] and not on[q]]
+    joins = [q for q in range(len(on)) if on[q] and (q == 0 or not on[q - 1])]
+    off_delay = [_first_after(off_q, q, _next(joins, q)) for q in leaves]
+    back_delay = [_first_after(back_q, q, _next(leaves, q)) for q in joins if q > 0 or not on[0]]
+    # the walk's start when it starts on route: first "on route" knowledge (not spoken)
+    first_fix = next((i for i, st in enumerate(r.state) if st == "on"), None)
+    spoken = [h for h in r.heard if h.kind not in (CueKind.WHERE_AM_I.value,
+                                                   CueKind.STARTED.value, CueKind.INFO.value)]
+    spoken_q = {h.q for h in spoken}
+    silence = _longest(on, lambda q: q not in spoken_q)
+    unloc = _longest(on, lambda q: r.state[q] != "on")
+    pred_ok = (r.pred >= 0) & on & (r.pred >= lo) & (r.pred <= hi)
+    return {
+        "position": frac(is_pos),
+        "landmark": frac(is_lm),
+        "off_cues": len(off_q),
+        "false_off": sum(1 for q in off_q if on[min(q, len(on) - 1)]),
+        "off_delay": off_delay,
+        "back_delay": back_delay,
+        "first_fix": first_fix,
+        "longest_silence_on": silence,
+        "longest_unlocalized_on": unloc,
+        "matcher_precision": float(pred_ok.sum() / max(1, (r.pred >= 0).sum())),
+        "matcher_recall": float(pred_ok.sum() / max(1, on.sum())),
+        "wrong": [(h.q, h.kind, h.text, h.why) for h in r.heard if h.verdict == "wrong"],
+    }
+
+
+def _next(qs: list[int], q: int) -> int | None:
+    return next((x for x in qs if x > q), None)
+
+
+def _first_after(cue_q: list[int], q: int, until: int | None) -> int | None:
+    """Frames from ``q`` to the first cue at or after it (before ``until``); None = never."""
+    for c in cue_q:
+        if c >= q and (until is None or c < until):
+            return c - q
+    return None
+
+
+def _longest(mask: np.ndarray, pred) -> int:
+    best = cur = 0
+    for q in range(len(mask)):
+        cur = cur + 1 if mask[q] and pred(q) else 0
+        best = max(best, cur)
+    return best
+
+
+# ----------------------------------------------------------------------------- output
+def _pct(c: tuple[int, int]) -> str:
+    return "–" if c[1] == 0 else f"{c[0]}/{c[1]} ({100.0 * c[0] / c[1]:.0f} %)"
+
+
+def _delays(ds: list[int | None]) -> str:
+    if not ds:
+        return "–"
+    return ", ".join("never" if d is None else f"{d} f / {d / FPS:.0f} s" for d in ds)
+
+
+def table(results: list[WalkResult]) -> str:
+    head = ("| walk | route / query frames | matcher P / R | position claims correct | "
+            "landmark cues correct | off route: delay | back on route: delay | false off route | "
+            "longest silence on route | longest unlocalized on route |")
+    rows = [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in results:
+        s = r.scores
+        rows.append(
+            f"| {r.walk.name} | {r.n_route} / {r.n_query} | {s['matcher_precision']:.2f} / "
+            f"{s['matcher_recall']:.2f} | {_pct(s['position'])} | {_pct(s['landmark'])} | "
+            f"{_delays(s['off_delay'])} | {_delays(s['back_delay'])} | {s['false_off']} | "
+            f"{s['longest_silence_on'] / FPS:.0f} s | {s['longest_unlocalized_on'] / FPS:.0f} s |")
+    return "\n".join(rows)
+
+
+def totals(results: list[WalkResult]) -> dict:
+    pos = [sum(r.scores["position"][i] for r in results) for i in (0, 1)]
+    lm = [sum(r.scores["landmark"][i] for r in results) for i in (0, 1)]
+    offd = [d for r in results for d in r.scores["off_delay"]]
+    backd = [d for r in results for d in r.scores["back_delay"]]
+    return {
+        "position": tuple(pos), "landmark": tuple(lm),
+        "false_off": sum(r.scores["false_off"] for r in results),
+        "off_within": (sum(1 for d in offd if d is not None and d <= TARGET_OFF), len(offd)),
+        "back_within": (sum(1 for d in backd if d is not None and d <= TARGET_BACK), len(backd)),
+        "off_max": max((d for d in offd if d is not None), default=None),
+        "back_max": max((d for d in backd if d is not None), default=None),
+    }
+
+
+def cue_log(r: WalkResult) -> str:
+    lines = []
+    for h in r.heard:
+        mark = {"correct": "ok", "wrong": "WRONG", "none": ""}[h.verdict]
+        lines.append(f"  q{h.q:4d} {h.kind:16s} {mark:5s} {h.text!r} {h.why}")
+    return "\n".join(lines)
+
+
+def timeline_png(path: Path, r: WalkResult) -> None:
+    """Query frames left to right: GT range (green), matcher answers (red = confident,
+    pink = low confidence), policy position (blue), off/back cues (vertical lines)."""
+    import cv2
+
+    sx, sy, pad = 4, 2, 30
+    w, h = r.n_query * sx + 2 * pad, r.n_route * sy + 2 * pad
+    img = np.full((h, w, 3), 255, np.uint8)
+    Y = lambda j: h - pad - int(j * sy)  # noqa: E731
+    X = lambda q: pad + int(q * sx)  # noqa: E731
+    for q in range(r.n_query):
+        if r.gt_lo[q] >= 0:
+            cv2.line(img, (X(q), Y(r.gt_lo[q])), (X(q), Y(r.gt_hi[q])), (150, 220, 150), sx)
+        else:
+            cv2.rectangle(img, (X(q) - sx // 2, pad), (X(q) + sx // 2, h - pad), (235, 235, 235), -1)
+    for hcue in r.heard:
+        col = {"off_route": (0, 0, 230), "back_on_route": (0, 160, 0)}.get(hcue.kind)
+        if col:
+            cv2.line(img, (X(hcue.q), pad), (X(hcue.q), h - pad), col, 1)
+    for lm in r.landmarks:
+        cv2.line(img, (pad, Y(lm.frame_index)), (w - pad, Y(lm.frame_index)), (200, 200, 0), 1)
+    for q in range(r.n_query):
+        if r.pred[q] >= 0:
+            col = (0, 0, 255) if r.conf[q] >= 0.5 else (190, 170, 255)
+            cv2.circle(img, (X(q), Y(r.pred[q])), 2, col, -1)
+        if r.position[q] is not None:
+            cv2.circle(img, (X(q), Y(r.position[q])), 1, (200, 60, 0), -1)
+    cv2.putText(img, f"{r.walk.name}: x = query frame, y = route frame", (pad, 20),
+                cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), img)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", default="", help="comma-separated walk names (default: all)")
+    ap.add_argument("--no-docs", action="store_true", help="print only; leave docs/ alone")
+    ap.add_argument("-v", "--verbose", action="store_true", help="print every cue, scored")
+    ap.add_argument("--json", type=Path, default=Path("/tmp/intoer_guidance.json"))
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a PolicySettings field (for studies, not for docs)")
+    a = ap.parse_args(argv)
+    if not GP.is_dir():
+        print(f"skip: datasets not found at {DATA}", file=sys.stderr)
+        return 0
+    from intoer_app.embed.embedder import Embedder
+
+    overrides = {}
+    for kv in a.set:
+        k, _, v = kv.partition("=")
+        overrides[k] = type(getattr(PolicySettings(), k))(v)
+    settings = PolicySettings(**overrides)
+    emb = CachedEmbedder(Embedder())
+    chosen = [w for w in walks() if not a.only or w.name in a.only.split(",")]
+    results = []
+    with tempfile.TemporaryDirectory(prefix="intoer_guidance_") as td:
+        for w in chosen:
+            r = run_one(w, emb, settings, Path(td))
+            results.append(r)
+            print(f"{w.name}: {r.seconds:.0f} s, position {_pct(r.scores['position'])}, "
+                  f"off {r.scores['off_delay']}, back {r.scores['back_delay']}", file=sys.stderr,
+                  flush=True)
+            if a.verbose:
+                print(cue_log(r), file=sys.stderr)
+    tab = table(results)
+    tot = totals(results)
+    print(tab)
+    print(f"\nall walks: position claims {_pct(tot['position'])}, landmark cues "
+          f"{_pct(tot['landmark'])}, off route within {TARGET_OFF} f: {tot['off_within'][0]}/"
+          f"{tot['off_within'][1]} (max {tot['off_max']}), back on route within {TARGET_BACK} f: "
+          f"{tot['back_within'][0]}/{tot['back_within'][1]} (max {tot['back_max']}), "
+          f"false off route: {tot['false_off']}")
+    wrong = [(r.walk.name, *x) for r in results for x in r.scores["wrong"]]
+    if wrong:
+        print("\nwrong cues:")
+        for x in wrong:
+            print("  " + " | ".join(str(v) for v in x))
+    a.json.parent.mkdir(parents=True, exist_ok=True)
+    a.json.write_text(json.dumps({r.walk.name: {k: v for k, v in r.scores.items()}
+                                  for r in results}, indent=1, default=str))
+    if not a.no_docs and not overrides:
+        write_docs(results, tab, tot, settings)
+    return 0
+
+
+def write_docs(results, tab, tot, settings) -> None:
+    from guidance_doc import render  # benchmarks/guidance_doc.py: the page around the numbers
+
+    for r in results:
+        if r.walk.name in ("gp_detour_day", "gp_detour_night", "gp_offroute_night",
+                           "gp_first_third_night"):
+            timeline_png(REPO / "docs" / "img" / f"guidance_{r.walk.name}.png", r)
+    (REPO / "docs" / "guidance.md").write_text(render(results, tab, tot, settings))
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    sys.exit(main())
