@@ -183,6 +183,7 @@ class WalkResult:
     landmarks: list[Landmark]
     seconds: float
     scores: dict = field(default_factory=dict)
+    matches: list = field(default_factory=list)  # MatchResult per step (None = skipped)
 
 
 def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path) -> WalkResult:
@@ -212,7 +213,9 @@ def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path) -> WalkResul
         position.append(policy.position)
 
     def say(cue):
-        heard.append(Heard(max(step["q"], 0), cue.kind.value, cue.text, policy.position))
+        # where-am-I answers state the dead-reckoned position at the moment of asking
+        pos = policy.position_at(cue.time) if cue.kind is CueKind.WHERE_AM_I else policy.position
+        heard.append(Heard(max(step["q"], 0), cue.kind.value, cue.text, pos))
 
     buttons = {s: ["where_am_i"] for s in qseq[WHERE_EVERY - 1::WHERE_EVERY]}
     log = run_walk(feed(), pipe.core, say=say, buttons=buttons)
@@ -222,6 +225,7 @@ def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path) -> WalkResul
         raise SystemExit(f"{w.name}: {len(pred)} walk steps for {len(gt)} GT rows")
     res = WalkResult(w, len(kept), len(pred), gt.lo, gt.hi, pred, conf, state, position,
                      heard, list(pipe.route.landmarks), time.perf_counter() - t0)
+    res.matches = [s.match for s in log.steps]
     res.scores = score(res, settings)
     return res
 

@@ -6,7 +6,9 @@ Descriptors come from the shipped embedder (``intoer_app.embed.embedder.Embedder
 uint8 codes per image, cached by ``intoer_app.evaluation.descriptors`` (first run embeds
 every image, later runs read the cache), then ``decode`` -> float32, exactly what a route
 file and a live walk give the matcher. The route mean/std are over the decoded route.
-Metrics: ``intoer_app.evaluation.metrics.evaluate`` (seed 002 Eq. 1-3). ms/query is the
+Metrics: ``intoer_app.evaluation.metrics.evaluate`` (seed 002 Eq. 1-3) at the shipped
+operating point; ``P@R.8`` is the best precision on the confidence-ranked PR curve at
+recall >= 0.80 and ``conf`` the confidence threshold that gives it. ms/query is the
 matcher's own time per pushed frame (embedding excluded).
 """
 
@@ -22,7 +24,7 @@ import numpy as np
 from intoer_app.embed.embedder import Embedder
 from intoer_app.embed.quality import FrameError
 from intoer_app.evaluation.descriptors import folder_rows
-from intoer_app.evaluation.metrics import evaluate, load_gt
+from intoer_app.evaluation.metrics import evaluate, load_gt, pr_curve
 from intoer_app.match import FlowParams, make_matcher
 from intoer_app.match.similarity import route_stats
 
@@ -75,7 +77,12 @@ def run_pair(embedder: Embedder, name: str, kind: str, params: FlowParams) -> di
     pred[idx] = [-1 if r.route_index is None else r.route_index for r in res]
     conf[idx] = [r.confidence for r in res]
     best[idx] = [r.best_index for r in res]
-    m = evaluate(pred, load_gt(DATA / gt_file), scores=conf, best_index=best)
+    gt = load_gt(DATA / gt_file)
+    m = evaluate(pred, gt, scores=conf, best_index=best)
+    curve = pr_curve(pred, gt, conf)
+    ok = curve["recall"] >= 0.80
+    m["p_at_r80"] = float(curve["precision"][ok].max()) if ok.any() else 0.0
+    m["thr_at_r80"] = float(curve["threshold"][ok][np.argmax(curve["precision"][ok])]) if ok.any() else float("nan")
     return {"pair": name, "N": len(route), "c": getattr(matcher, "c", float("nan")), "ms": ms,
             "target": target, **m}
 
@@ -100,12 +107,13 @@ def main(argv: list[str] | None = None) -> int:
         params = params.with_(solver=a.solver)
     emb = Embedder()
     print(f"kind={a.kind} params={params} model={emb.manifest_sha256[:12]}")
-    print(f"{'pair':10s} {'N':>5s} {'c':>6s} {'P':>6s} {'R':>6s} {'F1':>6s} {'R@1':>6s} {'maxF1':>6s} {'ms/q':>7s}  target")
+    print(f"{'pair':10s} {'N':>5s} {'c':>6s} {'P':>6s} {'R':>6s} {'F1':>6s} {'R@1':>6s} {'maxF1':>6s} {'P@R.8':>6s} {'conf':>5s} {'ms/q':>7s}  target")
     for name in a.pairs.split(","):
         r = run_pair(emb, name, a.kind, params)
         f = lambda v: f"{v:6.3f}" if isinstance(v, float) else f"{'-':>6s}"  # noqa: E731
         print(f"{r['pair']:10s} {r['N']:5d} {r['c']:6.3f} {f(r['precision'])} {f(r['recall'])} {f(r['f1'])} "
-              f"{f(r['recall_at_1'])} {f(r.get('max_f1'))} {r['ms']:7.2f}  {r['target']}", flush=True)
+              f"{f(r['recall_at_1'])} {f(r.get('max_f1'))} {f(r['p_at_r80'])} {r['thr_at_r80']:5.2f} {r['ms']:7.2f}  {r['target']}",
+              flush=True)
     return 0
 
 

@@ -42,6 +42,8 @@ def main(argv=None) -> int:
     ap.add_argument("--pairs", default=",".join(PAIRS))
     ap.add_argument("--out", type=Path, default=Path("/tmp/intoer_study/params.json"))
     ap.add_argument("--skip-grid", action="store_true")
+    ap.add_argument("--fp32-cut", default=None, metavar="BLOCKS",
+                    help="use fp32 study features of this cut (e.g. 11, 8192 values) instead of the shipped model")
     a = ap.parse_args(argv)
     pairs = [p for p in a.pairs.split(",") if p]
     from intoer_app.embed.embedder import Embedder
@@ -51,6 +53,13 @@ def main(argv=None) -> int:
 
     emb = Embedder()
     data = {p: sc.app_pair(p, emb) for p in pairs}
+    if a.fp32_cut:
+        blocks = tuple(int(v) for v in a.fp32_cut.split("+"))
+        for p in pairs:
+            db_name, q_name, _ = sc.PAIRS[p]
+            sc.ensure_features([db_name, q_name])
+            data[p] = (sc.select(sc.load_features(db_name), blocks), sc.select(sc.load_features(q_name), blocks),
+                       *data[p][2:])
     base = FlowParams(solver="dp")
     auto_c = {}
     for p in pairs:

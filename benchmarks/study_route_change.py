@@ -27,6 +27,8 @@ PAIRS = ("gp_right_vs_left", "gp_night_vs_day", "corridor", "nordland_300")
 BASE = FlowParams(solver="dp")
 MATCHERS = {
     "online (c auto)": ("online", BASE),
+    "online (c 0.9)": ("online", BASE.with_(c=0.9)),
+    "online (c 0.95)": ("online", BASE.with_(c=0.95)),
     "online, no hidden": ("online", BASE.with_(c=3.0)),
     "offline (c auto)": ("offline", BASE),
     "offline, no hidden": ("offline", BASE.with_(c=3.0)),

@@ -8,7 +8,7 @@ import pytest
 from intoer_app.match.flow import integer_costs, motion_step_cost, solve_dp, solve_ortools
 
 
-def brute_force(match_cost, c, k_plus_1, scale=1000, step=None):
+def brute_force(match_cost, c, k_plus_1, scale=1000, step=None, switch=0.0):
     """Cheapest cost over every path: start column, per row matched/hidden, steps 0..k."""
     mi, hi = integer_costs(match_cost, c, scale)
     t, n = mi.shape
@@ -20,10 +20,24 @@ def brute_force(match_cost, c, k_plus_1, scale=1000, step=None):
                 continue
             for states in itertools.product((True, False), repeat=t):
                 cost = sum(int(mi[i, j]) if m else int(hi[i, j]) for i, (j, m) in enumerate(zip(cols, states)))
-                if step is not None:
-                    cost += sum(int(round(step[s] * scale)) for s in steps)
+                for i, s in enumerate(steps):
+                    if step is not None and states[i] and states[i + 1]:
+                        cost += int(round(step[s] * scale))
+                    if states[i] != states[i + 1]:
+                        cost += int(round(switch * scale))
                 best = cost if best is None else min(best, cost)
     return best
+
+
+def brute_force_path_cost(path, match_cost, c, step, switch, scale=1000):
+    mi, hi = integer_costs(match_cost, c, scale)
+    rows = path.rows()
+    cost = sum(int(mi[i, j]) if m else int(hi[i, j]) for i, (j, m) in enumerate(rows))
+    for (j0, m0), (j1, m1) in zip(rows, rows[1:]):
+        assert 0 <= j1 - j0 < len(step)
+        cost += int(round(step[j1 - j0] * scale)) if (m0 and m1) else 0
+        cost += int(round(switch * scale)) if m0 != m1 else 0
+    return cost
 
 
 def path_cost(path, match_cost, c, scale=1000):
@@ -44,13 +58,17 @@ def test_ortools_equals_exhaustive_enumeration(seed, t, n, k1, c):
     assert solve_dp(cost, c, k1).path.cost == best
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_ortools_with_motion_step_costs_equals_exhaustive_enumeration(seed):
+@pytest.mark.parametrize("seed,switch", [(0, 0.0), (1, 0.1), (2, 0.3), (3, 0.05)])
+def test_ortools_with_motion_and_switch_costs_equals_exhaustive_enumeration(seed, switch):
     cost = np.random.default_rng(seed + 20).random((4, 6))
     step = motion_step_cost(3, 0.15)
-    best = brute_force(cost, 0.5, 3, step=step)
-    assert solve_ortools(cost, 0.5, 3, step_cost=step).cost == best
-    assert solve_dp(cost, 0.5, 3, step_cost=step).path.cost == best
+    best = brute_force(cost, 0.5, 3, step=step, switch=switch)
+    p = solve_ortools(cost, 0.5, 3, step_cost=step, switch_cost=switch)
+    assert p.cost == best
+    dp = solve_dp(cost, 0.5, 3, step_cost=step, switch_cost=switch).path
+    assert dp.cost == best
+    # the DP's back-tracked path really costs its optimum
+    assert brute_force_path_cost(dp, cost, 0.5, step, switch) == best
 
 
 def test_negative_costs_are_handled_by_the_row_shift():

@@ -71,7 +71,7 @@ def test_clean_walk_exact_sequence():
     frames = {t: q for q, _, t in cues}
     # 8 s ahead at 1/0.45 frames per second is 17.8 frames: said 17 frames before.
     assert frames["Main door in about 15 metres."] == 13
-    assert frames["Reached main door."] == 29
+    assert frames["Reached main door."] == 30  # at the landmark frame, not one early
     assert frames["Arrived."] == N - 1 - 2
     assert p.finish(N * DT) == []  # arrived already: nothing more
 
@@ -101,7 +101,7 @@ def test_detour_off_then_back_within_bounds():
     assert kinds.count(CueKind.OFF_ROUTE) == 1 and kinds.count(CueKind.BACK_ON_ROUTE) == 1
     q_off = next(q for q, k, _ in cues if k is CueKind.OFF_ROUTE)
     q_back = next(q for q, k, _ in cues if k is CueKind.BACK_ON_ROUTE)
-    assert q_off - first_bad < 5, "off route must be announced within 5 frames"
+    assert q_off - first_bad <= 5, "off route must be announced within 5 frames"
     assert q_back - first_good < 10, "back on route must be announced within 10 frames"
     # Nothing about position while off route (the rejoining frame may add the next
     # landmark right after "back on route").
@@ -218,11 +218,28 @@ def test_where_am_i_and_repeat():
         "Off route. Last known position after main door."]
 
 
-def test_start_off_route_is_announced_after_grace():
+def test_start_never_says_off_route_before_first_fix():
+    """At the start the matcher may not have settled (or it is dark): "off route" would
+    be a guess. Say once that the route is not found yet, then "On route." when it is."""
     s = PolicySettings()
-    cues = run(CuePolicy(facts(), s), [off(q) for q in range(20)])
-    assert [(q, t) for q, _, t in cues] == [(s.off_route_frames + s.start_grace_frames - 1,
-                                            "Off route.")]
+    p = CuePolicy(facts(), s)
+    cues = run(p, [off(q) for q in range(40)])
+    assert [(q, t) for q, _, t in cues] == [(s.not_found_notice_frames - 1,
+                                            "Route not found yet.")]
+    assert p.state == "unknown"
+    assert [c.text for c in p.where_am_i(40 * DT)] == ["Position uncertain."]
+    later = run(p, [on(q, q - 30) for q in range(40, 60)])
+    assert later[0] == (40 + s.back_on_frames - 1, CueKind.BACK_ON_ROUTE, "On route.")
+    assert CueKind.OFF_ROUTE not in [k for _, k, _ in cues + later]
+
+
+def test_start_alternating_matcher_does_not_flip_flop():
+    """A matcher still settling (bursts of 3 matches, 3 rejections) gives no cue storm."""
+    stream = [on(q, q) if (q // 3) % 2 else off(q, 0.8) for q in range(60)]
+    cues = run(CuePolicy(facts()), stream)
+    kinds = [k for _, k, _ in cues]
+    assert CueKind.OFF_ROUTE not in kinds and CueKind.BACK_ON_ROUTE not in kinds
+    assert kinds.count(CueKind.INFO) == 1  # "Route not found yet." once
 
 
 def test_camera_lost_is_urgent_and_resets():
@@ -254,14 +271,53 @@ def test_route_facts_from_gnss_route_and_bad_input():
         PolicySettings(verbosity="chatty")
 
 
-@pytest.mark.parametrize("n_bad, flips", [(3, False), (4, True)])
-def test_off_route_threshold_is_a_sustained_run(n_bad, flips):
+@pytest.mark.parametrize("n_bad, conf, flips", [(5, 0.0, False), (6, 0.0, True),
+                                                (12, 0.3, False)])
+def test_off_route_threshold_is_a_sustained_run(n_bad, conf, flips):
+    """Real matchers reject up to 5 frames in a row while truly on route (Gardens Point,
+    docs/guidance.md), and often answer the right place with low confidence: a
+    low-confidence match consistent with the track is neutral, never evidence of leaving."""
     stream = clean_walk()
     for q in range(40, 40 + n_bad):
-        stream[q] = on(q, q, conf=0.3)  # low confidence counts like rejected
+        stream[q] = off(q) if conf == 0.0 else on(q, q, conf=conf)
     kinds = [k for _, k, _ in run(CuePolicy(facts()), stream)]
     assert (CueKind.OFF_ROUTE in kinds) is flips
     assert (CueKind.BACK_ON_ROUTE in kinds) is flips
+
+
+def test_stuck_matcher_position_stays_within_tolerance():
+    """A matcher that sticks on one route frame while the walker moves on (seen on
+    Gardens Point): the stated position follows the walker's pace, not the stuck frame,
+    and is within +-2 frames of the truth."""
+    stream = [on(q, q) for q in range(20)] + [on(q, 19) for q in range(20, 24)]
+    p = CuePolicy(facts())
+    run(p, stream)
+    assert abs(p.position_at(23 * DT) - 23) <= 2
+    text = p.where_am_i(23 * DT)[0].text
+    assert text.startswith("About 2") and text != "About 19 percent along."
+    run(p, [on(q, q) for q in range(24, 40)])
+    assert p.where_am_i(39 * DT)[0].text.startswith("About 39 percent along.")
+
+
+def test_wildly_jumping_matches_state_no_position():
+    """Confident but mutually inconsistent matches (a matcher that does not know):
+    never a position claim, and where-am-I stays uncertain."""
+    rng = np.random.default_rng(11)
+    stream = [on(q, int(rng.integers(0, N))) for q in range(40)]
+    p = CuePolicy(facts())
+    cues = run(p, stream)
+    assert [t for _, _, t in cues] == ["Route not found yet."]
+    assert p.where_am_i(40 * DT)[0].text == "Position uncertain."
+
+
+def test_walking_off_the_end_after_arrival():
+    """Past the end of the route only leaving it is news: one "Off route.", then quiet."""
+    stream = clean_walk() + [off(q) for q in range(N, N + 80)]
+    stream += [on(q, N - 1) for q in range(N + 80, N + 90)]
+    cues = run(CuePolicy(facts()), stream)
+    after = [(k, t) for q, k, t in cues if q >= N]
+    assert after == [(CueKind.OFF_ROUTE, "Off route.")]
+    assert [k for _, k, _ in cues].count(CueKind.ARRIVED) == 1
 
 
 def test_policy_is_deterministic():

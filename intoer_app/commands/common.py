@@ -31,12 +31,15 @@ def add_camera_flags(p: argparse.ArgumentParser, required: bool = True) -> None:
 
 
 def add_match_flags(p: argparse.ArgumentParser) -> None:
+    """Matcher choice and parameters, and the cue policy's verbosity."""
     p.add_argument("--matcher", choices=["online", "single"], default="online",
                    help="online = sliding-window network flow (default); single = nearest-neighbour baseline")
     p.add_argument("--c", dest="c", default=None,
                    help="hidden-node cost, a number or 'auto' (default: auto, from the route itself)")
     p.add_argument("--k-plus-1", dest="k_plus_1", type=int, default=None, help="children per node (default 4)")
     p.add_argument("--window", type=int, default=None, help="query frames in the sliding window")
+    p.add_argument("--verbosity", choices=["quiet", "normal", "detailed"], default=None,
+                   help="how much is said (default normal)")
 
 
 def match_params(args: argparse.Namespace, table: dict) -> FlowParams:

@@ -41,7 +41,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--landmarks", type=Path, default=None, help="landmarks file for --db")
     p.add_argument("--fps", type=float, default=None, help="frame rate of the image folders (default: walk's own, or 2)")
     p.add_argument("--seed", type=int, default=0, help="seed of the synthetic walk")
-    p.add_argument("--verbosity", choices=["quiet", "normal", "detailed"], default=None)
     add_match_flags(p)
     add_model_flag(p)
     add_config_flag(p)

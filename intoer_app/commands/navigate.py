@@ -27,8 +27,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--route", type=Path, required=True, help="route file made by `intoer record`")
     add_camera_flags(p)
     add_match_flags(p)
-    p.add_argument("--verbosity", choices=["quiet", "normal", "detailed"], default=None,
-                   help="how much is said (default normal)")
     add_audio_flags(p)
     p.add_argument("--positions", type=Path, default=None,
                    help="write per-frame positions (CSV: frame,route_index,confidence)")

@@ -93,10 +93,12 @@ def _live_inputs(args, table, camera, embedder, stack: contextlib.ExitStack):
 
 
 def _then(it, marked):
-    """Yield the frames, then close the pending landmark label when they run out."""
-    yield from it
-    if marked is not None:
-        marked.finish()
+    """Yield the frames, then close the pending landmark label when they end (or Ctrl-C)."""
+    try:
+        yield from it
+    finally:
+        if marked is not None:
+            marked.finish()
 
 
 def _chain(landmarks, marked):

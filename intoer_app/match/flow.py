@@ -14,13 +14,18 @@ Two deliberate details:
   cost here; with cost 0 the first row would be matched for free.
 - A matching node whose cost is >= the hidden cost at the same (i, j) has exactly the same
   arcs as that hidden node but costs more, so no optimum needs it: it is left out (ties go
-  to "off route"). This keeps the graph small (most pairs are not matches) without
+  to "off route"; with a switch cost the margin is 2 x switch cost, see below). This keeps the graph small (most pairs are not matches) without
   changing the optimal cost. The hidden grid is kept whole: it carries the walk's
   continuity through off-route stretches.
 
 OR-Tools needs integer costs: costs are multiplied by ``scale`` and rounded, then each row
 is shifted by a constant so nothing is negative; every source-to-sink path crosses each
 row once, so the shift adds the same amount to every path and the optimum is unchanged.
+
+Two optional edge costs extend the paper's graph (both 0 reproduces it exactly): a
+motion prior ``step_cost[s]`` on matching->matching edges that advance s frames, and a
+``switch_cost`` on edges between a matching and a hidden node. A matching node is then
+dominated, and left out, only when its cost is >= hidden cost + 2 x switch cost.
 
 For f == 1 the min-cost flow is a shortest path in a DAG; ``solve_dp`` computes that same
 optimum by dynamic programming (used for speed, for confidence margins, and as a check).
@@ -91,19 +96,25 @@ def solve_ortools(
     f: int = 1,
     scale: int = 1000,
     step_cost: np.ndarray | None = None,
+    switch_cost: float = 0.0,
 ) -> FlowPath:
     """Build the graph (vectorized) and solve it with OR-Tools; see the module doc.
 
-    ``step_cost[s]`` (optional, distance units) is added to every edge from row i to row
-    i+1 that advances s route frames (a motion prior; all zeros = the paper's graph)."""
+    Two optional edge costs (distance units; both zero = the paper's graph):
+    ``step_cost[s]`` is added to matching->matching edges that advance s route frames (a
+    motion prior for a stretch matched to the route); ``switch_cost`` to matching->hidden
+    and hidden->matching edges (leaving or rejoining the route needs evidence)."""
     mi, hi = integer_costs(match_cost, hidden_cost, scale)
     sc = _step_costs(step_cost, k_plus_1, scale)
+    sw = int(round(switch_cost * scale))
+    if sw < 0:
+        raise FlowError("flow graph: switch_cost must be >= 0")
     t, n = mi.shape
     if t == 0 or n == 0:
         raise FlowError("flow graph: empty cost matrix")
     shift = np.minimum(mi.min(axis=1), hi.min(axis=1))[:, None]
     mc, hc = mi - shift, hi - shift
-    keep = mi < hi
+    keep = mi < hi + 2 * sw
     mid, hid = _node_ids(t, n)
     tails, heads, caps, costs = [], [], [], []
 
@@ -120,15 +131,15 @@ def solve_ortools(
     for s in range(min(k_plus_1, n)):
         a, b = slice(0, n - s), slice(s, n)  # column j -> j + s
         src_h, dst_h = hid[:-1, a], hid[1:, b]
-        mcs, hcs = mc[1:, b].ravel() + sc[s], hc[1:, b].ravel() + sc[s]
+        mcs, hcs = mc[1:, b].ravel(), hc[1:, b].ravel()
         add(src_h.ravel(), dst_h.ravel(), f + 1, hcs)
         km_src, km_dst = keep[:-1, a], keep[1:, b]
         sel = km_dst.ravel()
-        add(src_h.ravel()[sel], mid[1:, b].ravel()[sel], 1, mcs[sel])
+        add(src_h.ravel()[sel], mid[1:, b].ravel()[sel], 1, mcs[sel] + sw)
         sel = km_src.ravel()
-        add(mid[:-1, a].ravel()[sel], dst_h.ravel()[sel], 1, hcs[sel])
+        add(mid[:-1, a].ravel()[sel], dst_h.ravel()[sel], 1, hcs[sel] + sw)
         sel = (km_src & km_dst).ravel()
-        add(mid[:-1, a].ravel()[sel], mid[1:, b].ravel()[sel], 1, mcs[sel])
+        add(mid[:-1, a].ravel()[sel], mid[1:, b].ravel()[sel], 1, mcs[sel] + sc[s])
     add(hid[-1], np.ones(n, np.int64), 1, np.zeros(n, np.int64))
     kl = np.flatnonzero(keep[-1])
     add(mid[-1, kl], np.ones(kl.size, np.int64), 1, np.zeros(kl.size, np.int64))
@@ -156,7 +167,8 @@ def solve_ortools(
     columns, matched = cols[pick], ~hidden[pick]
     total = int(np.where(matched, mi[np.arange(t), columns], hi[np.arange(t), columns]).sum())
     if f == 1:
-        total += int(sc[np.diff(columns)].sum())
+        both = matched[:-1] & matched[1:]
+        total += int(sc[np.diff(columns)][both].sum()) + sw * int((matched[:-1] != matched[1:]).sum())
     else:
         total = int(solver.optimal_cost() + f * int(shift.sum()))
     return FlowPath(columns=columns.astype(np.int64), matched=matched, cost=total)
@@ -189,33 +201,44 @@ def _left_window_min(b: np.ndarray, sc: np.ndarray) -> tuple[np.ndarray, np.ndar
 
 def solve_dp(
     match_cost: np.ndarray, hidden_cost: float | np.ndarray, k_plus_1: int = 4, scale: int = 1000,
-    step_cost: np.ndarray | None = None,
+    step_cost: np.ndarray | None = None, switch_cost: float = 0.0,
 ) -> DPResult:
     """The f = 1 optimum of the same graph (same integer costs, same pruning rule)."""
     mi, hi = integer_costs(match_cost, hidden_cost, scale)
     sc = _step_costs(step_cost, k_plus_1, scale)
+    free = np.zeros_like(sc)
+    sw = int(round(switch_cost * scale))
     t, n = mi.shape
     if t == 0 or n == 0:
         raise FlowError("flow graph: empty cost matrix")
     big = np.iinfo(np.int64).max // 4
-    mi_eff = np.where(mi < hi, mi, big)
+    mi_eff = np.where(mi < hi + 2 * sw, mi, big)
     best_m = np.empty((t, n), np.int64)
     best_h = np.empty((t, n), np.int64)
-    back = np.empty((t, n), np.int64)
+    # back-pointers: previous column and whether the previous node was a matching node
+    col_m, col_h = np.empty((t, n), np.int64), np.empty((t, n), np.int64)
+    was_m_m, was_m_h = np.empty((t, n), bool), np.empty((t, n), bool)
     best_m[0], best_h[0] = mi_eff[0], hi[0]
     for i in range(1, t):
-        prev = np.minimum(best_m[i - 1], best_h[i - 1])
-        pmin, parg = _left_window_min(prev, sc)
-        best_m[i] = np.minimum(mi_eff[i] + pmin, big)
-        best_h[i] = hi[i] + pmin
-        back[i] = parg
-    last = np.minimum(best_m[-1], best_h[-1])
-    j = int(np.argmin(last))
+        pm, ph = best_m[i - 1], np.minimum(best_h[i - 1], big)
+        mm, amm = _left_window_min(pm, sc)
+        hm, ahm = _left_window_min(np.minimum(ph + sw, big), free)
+        mh, amh = _left_window_min(np.minimum(pm + sw, big), free)
+        hh, ahh = _left_window_min(ph, free)
+        from_m = mm <= hm
+        best_m[i] = np.minimum(mi_eff[i] + np.where(from_m, mm, hm), big)
+        col_m[i], was_m_m[i] = np.where(from_m, amm, ahm), from_m
+        from_m = mh < hh
+        best_h[i] = np.minimum(hi[i] + np.where(from_m, mh, hh), big)
+        col_h[i], was_m_h[i] = np.where(from_m, amh, ahh), from_m
+    jm, jh = int(np.argmin(best_m[-1])), int(np.argmin(best_h[-1]))
+    state = bool(best_m[-1, jm] < best_h[-1, jh])
+    j = jm if state else jh
+    cost = int(best_m[-1, jm] if state else best_h[-1, jh])
     cols = np.empty(t, np.int64)
     matched = np.empty(t, bool)
     for i in range(t - 1, -1, -1):
-        cols[i] = j
-        matched[i] = best_m[i, j] < best_h[i, j]
+        cols[i], matched[i] = j, state
         if i:
-            j = int(back[i, j])
-    return DPResult(best_m, best_h, FlowPath(cols, matched, int(last.min())))
+            j, state = (int(col_m[i, j]), bool(was_m_m[i, j])) if state else (int(col_h[i, j]), bool(was_m_h[i, j]))
+    return DPResult(best_m, best_h, FlowPath(cols, matched, cost))

@@ -4,41 +4,49 @@
 Sec. 4.6). The paper grid-searched it with ground truth; a user recording a new route
 has none, so ``auto_hidden_cost`` derives it from the route's own descriptors.
 
-Rule (measured on the public sets, see benchmarks/match_accuracy.py): with standardized
-descriptors, an unrelated pair has cos ~ 0, i.e. ``d = 1 - cos`` ~ 1, whatever the
-route; a true match under a condition change is clearly below it. What varies between
-routes is how far below 1 the *best wrong* route frame gets: a route that looks the same
-everywhere (a corridor) offers close impostors. So c is placed at the level of the best
-impostor a route frame finds among route frames that are far from it in time
-(|i - j| > ``gap``), a low quantile of those minima. Any stretch of the walk that only
-matches this well is not better evidence than a look-alike elsewhere on the route.
+Rule: after per-traverse standardization, two unrelated frames have cos ~ 0, i.e.
+``d = 1 - cos`` ~ 1, and their cosines scatter around 0 with a spread that depends on
+the route (how many independent directions its descriptors really use: a corridor
+or a train line look alike everywhere and scatter wider than a campus walk). The route
+shows that spread itself: the cosines between its own frames more than ``gap`` frames
+apart (different places). A match must be at least ``kappa`` such spreads more similar
+than unrelated frames:
+
+    c = 1 - kappa * spread(cos of far-apart route frames),   spread = 1.4826 * MAD
+
+clipped to [floor, ceil]. With kappa = 1 this gives c = 0.96 on Gardens Point (0.96
+on its first 100 frames), 0.92 on the corridor and 0.93 on Nordland; the benchmark
+(benchmarks/match_accuracy.py) measures the result.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from intoer_app.match.similarity import cosine_distance
+KAPPA = 1.0
 
 
-def impostor_minima(route_z: np.ndarray, gap: int = 10, max_rows: int = 400) -> np.ndarray:
-    """For (up to ``max_rows`` evenly spaced) route frames: the smallest ``1 - cos`` to a
-    route frame more than ``gap`` frames away. Empty when the route is too short."""
+def far_cosine_spread(route_z: np.ndarray, gap: int = 10, max_rows: int = 400) -> float | None:
+    """Robust spread of cosines between route frames more than ``gap`` frames apart
+    (up to ``max_rows`` evenly spaced rows); None when the route is too short."""
     n = route_z.shape[0]
-    if n <= 2 * gap + 1:
-        return np.empty(0, np.float32)
+    if n <= 2 * gap + 2:
+        return None
     rows = np.unique(np.linspace(0, n - 1, min(n, max_rows)).astype(int))
-    d = cosine_distance(route_z[rows], route_z)
+    cos = route_z[rows] @ route_z.T
     far = np.abs(rows[:, None] - np.arange(n)[None, :]) > gap
-    return np.where(far, d, np.inf).min(axis=1)
+    v = cos[far]
+    v = v[np.isfinite(v) & (v != 0.0)]  # zero rows = skipped frames
+    if v.size < 10:
+        return None
+    med = np.median(v)
+    return float(1.4826 * np.median(np.abs(v - med)))
 
 
-def auto_hidden_cost(
-    route_z: np.ndarray, gap: int = 10, quantile: float = 0.5, floor: float = 0.85, ceil: float = 1.0
-) -> float:
-    """The hidden cost for this route (see the module doc); clipped to [floor, ceil]
-    because a very short or very repetitive route gives a poor estimate."""
-    mins = impostor_minima(route_z, gap)
-    if mins.size == 0:
-        return ceil
-    return float(np.clip(np.quantile(mins, quantile), floor, ceil))
+def auto_hidden_cost(route_z: np.ndarray, kappa: float = KAPPA, gap: int = 10,
+                     floor: float = 0.85, ceil: float = 0.99) -> float:
+    """The hidden cost for this route (see the module doc)."""
+    spread = far_cosine_spread(route_z, gap)
+    if spread is None:
+        return 0.95  # too short to tell: the Gardens Point value, a middle choice
+    return float(np.clip(1.0 - kappa * spread, floor, ceil))

@@ -33,8 +33,8 @@ class OfflineFlowMatcher:
     def _solve(self, qz: np.ndarray) -> tuple[np.ndarray, list]:
         p = self.params
         cost = cosine_distance(qz, self.route_z)
-        path = (solve_ortools(cost, self.c, p.k_plus_1, p.f, p.scale, p.step_cost()) if p.solver == "ortools"
-                else solve_dp(cost, self.c, p.k_plus_1, p.scale, p.step_cost()).path)
+        path = (solve_ortools(cost, self.c, p.k_plus_1, p.f, p.scale, p.step_cost(), p.switch_cost) if p.solver == "ortools"
+                else solve_dp(cost, self.c, p.k_plus_1, p.scale, p.step_cost(), p.switch_cost).path)
         return cost, path.rows()
 
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
@@ -42,10 +42,10 @@ class OfflineFlowMatcher:
         self._z.append(self._std.push(check_query(desc, self.route_z.shape[1])))
         qz = np.stack(self._z)
         cost = cosine_distance(qz, self.route_z)
-        dp = solve_dp(cost, self.c, p.k_plus_1, p.scale, p.step_cost())
+        dp = solve_dp(cost, self.c, p.k_plus_1, p.scale, p.step_cost(), p.switch_cost)
         j, m = int(dp.path.columns[-1]), bool(dp.path.matched[-1])
         if p.solver == "ortools":
-            j, m = solve_ortools(cost, self.c, p.k_plus_1, p.f, p.scale, p.step_cost()).rows()[-1]
+            j, m = solve_ortools(cost, self.c, p.k_plus_1, p.f, p.scale, p.step_cost(), p.switch_cost).rows()[-1]
         conf = confidence_from_dp(dp, j, m, p.k_plus_1, p.scale)
         return MatchResult(len(self._z) - 1, j if m else None, conf, float(1 - cost[-1, j]),
                            int(np.argmin(cost[-1])), float(timestamp))

@@ -13,7 +13,7 @@ much the answer would have to be wrong by:
 - position margin (matched answers only): cheapest path ending matched at a route frame
   more than ``2 k`` frames from the answer, minus the answer's path.
 ``confidence = 1 - exp(-min(margins) / tau)`` with tau = ``CONF_TAU`` distance units, so
-0 means "a tie" and about 0.95 a margin of 3 tau.
+0 means "a tie" and about 0.95 a margin of 3 tau (0.6: three frames of clear evidence).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
 from intoer_app.match.similarity import RunningStandardizer, standardize
 
-CONF_TAU = 0.05
+CONF_TAU = 0.2
 
 
 def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray) -> float:
@@ -71,9 +71,9 @@ class OnlineFlowMatcher:
         sim = self.route_z @ z
         self._rows.append(np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32))
         cost = np.stack(self._rows)
-        dp = solve_dp(cost, self.c, p.k_plus_1, p.scale, p.step_cost()) if p.f == 1 else None
+        dp = solve_dp(cost, self.c, p.k_plus_1, p.scale, p.step_cost(), p.switch_cost) if p.f == 1 else None
         if p.solver == "ortools":
-            path = solve_ortools(cost, self.c, p.k_plus_1, p.f, p.scale, p.step_cost())
+            path = solve_ortools(cost, self.c, p.k_plus_1, p.f, p.scale, p.step_cost(), p.switch_cost)
         else:
             path = dp.path  # type: ignore[union-attr]
         j, matched = int(path.columns[-1]), bool(path.matched[-1])

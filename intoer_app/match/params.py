@@ -27,9 +27,13 @@ class FlowParams:
     ``c``: cost of entering a hidden (off-route) node, in the same units, or ``"auto"``
         to derive it from the route itself (``match/hidden_cost.py``).
     ``k_plus_1``: children per node, i.e. the route may advance 0..k frames per query frame.
-    ``step_penalty``: extra edge cost ``penalty * |s - 1|`` for a step of s route frames
-        per query frame (0 = the paper's graph). A gentle motion prior: on Gardens Point,
-        the corridor and Nordland it cut near-miss errors (index off by 3) in every set.
+    ``step_penalty``: extra cost ``penalty * |s - 1|`` on a matching->matching edge that
+        advances s route frames per query frame (0 = the paper's graph): a stretch matched
+        to the route should move along it at about the recording's pace. Hidden (off-route)
+        stretches move freely. On every public set it removed most near-miss errors
+        (index off by 3-5) and spurious matches that stall on one look-alike frame.
+    ``switch_cost``: extra cost on edges between a matching and a hidden node, so that
+        leaving or rejoining the route takes a few frames of evidence, not one odd frame.
     ``f``: units of flow (the paper uses 1; 1 gives a single path).
     ``window``: query frames in the online sliding window.
     ``prior_frames``: weight, in pseudo-frames, of the route's own statistics used as the
@@ -39,26 +43,32 @@ class FlowParams:
     ``min_confidence``: the online matcher answers "off route" for a matched frame whose
         confidence is below this (a wrong confident cue is worse than silence).
     ``scale``: integer scaling of costs for OR-Tools (costs are rounded to 1/scale).
-    ``solver``: ``"ortools"`` (the paper's min-cost flow) or ``"dp"`` (the exact same
-        optimum computed as a shortest path over the DAG, valid for ``f == 1``).
+    ``solver``: ``"ortools"`` (the paper's min-cost flow, OR-Tools SimpleMinCostFlow) or
+        ``"dp"`` (default: the same optimum computed as a shortest path over the same DAG,
+        valid for ``f == 1``; tests check both against exhaustive enumeration). One unit
+        of flow through a DAG is a shortest path, and the DP solves it in 1-8 ms per
+        frame where OR-Tools takes 30 ms (N=200) to 440 ms (N=1788) at W=20.
     """
 
     c: float | Literal["auto"] = "auto"
     k_plus_1: int = 4
-    step_penalty: float = 0.02
+    step_penalty: float = 0.2
+    switch_cost: float = 0.2
     f: int = 1
-    window: int = 10
+    window: int = 20
     prior_frames: float = 10.0
     ratio: float = 0.9
     min_confidence: float = 0.0
     scale: int = 1000
-    solver: Literal["ortools", "dp"] = "ortools"
+    solver: Literal["ortools", "dp"] = "dp"
 
     def __post_init__(self) -> None:
         if self.k_plus_1 < 1:
             raise ConfigError(f"match params: k_plus_1 must be >= 1, got {self.k_plus_1}")
         if self.step_penalty < 0:
             raise ConfigError(f"match params: step_penalty must be >= 0, got {self.step_penalty}")
+        if self.switch_cost < 0:
+            raise ConfigError(f"match params: switch_cost must be >= 0, got {self.switch_cost}")
         if self.f < 1:
             raise ConfigError(f"match params: f must be >= 1, got {self.f}")
         if self.window < 1:

@@ -49,27 +49,35 @@ class PolicySettings:
     """Cue policy knobs (TOML table ``[policy]``). Frame counts are query frames."""
 
     verbosity: str = "normal"  # quiet | normal | detailed
-    # A match below this confidence counts like a rejected (off-route) frame and never
-    # moves the position.
+    # A match below this confidence never moves the position nor counts towards "back
+    # on route"; while tracking it is neutral (the matcher often answers the right place
+    # with low confidence, so it is not evidence of having left either).
     min_confidence: float = 0.5
-    # Consecutive rejected / low-confidence / inconsistent frames before "off route":
-    # announced on the 4th, i.e. within 5 frames of leaving the route.
-    off_route_frames: int = 4
-    # Extra rejected frames tolerated before the first position fix (the matcher's
-    # running statistics settle during the first frames of a walk).
-    start_grace_frames: int = 5
+    # "Off route" once this many frames speak against the track (rejected, or matched
+    # elsewhere); a supporting frame takes 2 off the count. Set from the matcher's runs
+    # of false rejections while truly on route (docs/guidance.md): lower it only with a
+    # matcher that rarely rejects on route.
+    off_route_frames: int = 6
+    # Never localized since the start (or since the camera came back): after this many
+    # frames without a position fix say "Route not found yet." once -- never "off route",
+    # because the matcher may simply not have settled (or it is dark).
+    not_found_notice_frames: int = 10
     # Consecutive confident, mutually consistent matches before "back on route"
-    # (announced on the 5th, within 10 frames of rejoining).
+    # (a single rejected frame inside the run is tolerated).
     back_on_frames: int = 5
     # Per query frame, how far the route index may step back / forward and still be
     # consistent. Forward 4 = walking up to 4x faster than recorded when the walk is
     # processed at the recording's frame rate; raise it if queries are sparser.
     max_step_back: int = 3
     max_step_forward: int = 4
-    # Position = median of the last ``position_window`` confident matches.
+    # Position = robust line (Theil-Sen) through the confident matches of the last
+    # ``pace_window_s`` seconds (at least ``position_window`` matches), read at "now".
     position_window: int = 5
-    # Own pace along the route from the confident matches of the last seconds.
-    pace_window_s: float = 6.0
+    pace_window_s: float = 10.0
+    # A position is spoken (progress, landmarks, arrival, where-am-I) only on a frame
+    # whose own match lies within this many route frames of that line: a matcher that
+    # lags or sticks shows up as a residual, and then silence beats a wrong position.
+    tight_residual_frames: float = 2.0
     # Progress cadence in percent of the route (0 disables); detailed uses its own.
     progress_step_percent: float = 25.0
     detailed_progress_step_percent: float = 10.0
@@ -77,8 +85,9 @@ class PolicySettings:
     landmark_ahead_s: float = 8.0
     # ...or, when no pace is known (no timestamps, standing still), this many frames.
     landmark_ahead_frames: int = 8
-    # Within this many route frames of a landmark counts as reached.
-    landmark_reached_frames: int = 1
+    # Within this many route frames of a landmark counts as reached (0: at or past it;
+    # 1 was early by one frame on Nordland's +-1 tolerance, docs/guidance.md).
+    landmark_reached_frames: int = 0
     # "Arrived" once the position is within this many frames of the last route frame.
     arrive_frames: int = 2
     # Repeat "still off route" this often while off route (0 disables; not in quiet).
@@ -99,12 +108,14 @@ class PolicySettings:
         for name in ("off_route_frames", "back_on_frames", "position_window"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"policy: {name} must be >= 1")
-        for name in ("start_grace_frames", "max_step_back", "landmark_ahead_frames",
+        for name in ("not_found_notice_frames", "max_step_back", "landmark_ahead_frames",
                      "landmark_reached_frames", "arrive_frames"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"policy: {name} must be >= 0")
         if self.max_step_forward < 1:
             raise ConfigError("policy: max_step_forward must be >= 1")
+        if not self.tight_residual_frames > 0:
+            raise ConfigError("policy: tight_residual_frames must be > 0")
 
 
 @dataclass(frozen=True)
@@ -216,6 +227,7 @@ class _Obs:
     query_index: int
     route_index: int
     t: float
+    confidence: float = 1.0
 
 
 @dataclass
@@ -223,12 +235,14 @@ class _Memory:
     """Everything the policy remembers between updates (mutable, private)."""
 
     state: _State = _State.UNKNOWN
-    grace: int = 0
-    bad_run: int = 0
+    searching: int = 0  # frames without a fix while UNKNOWN
+    notice_said: bool = False  # "Route not found yet." said since the last fix
+    against: int = 0  # evidence against the track while ON (see off_route_frames)
+    misses: int = 0  # rejected frames since the last run member while searching
     good_run: list[_Obs] = field(default_factory=list)
     window: deque = field(default_factory=deque)  # accepted _Obs while ON
-    bad_hist: deque = field(default_factory=deque)  # recent frames: True = not supporting
     pos: int | None = None
+    tight: bool = False  # the newest frame's match agreed with the track line
     last_accepted: _Obs | None = None
     last_confident_t: float | None = None
     passed: set = field(default_factory=set)  # indices into RouteFacts.landmarks
@@ -238,6 +252,7 @@ class _Memory:
     last_tick_t: float | None = None
     last_cue: Cue | None = None
     arrived: bool = False
+    done: bool = False  # arrived and then walked off the end: nothing more to say
     frame: int = -1
 
 
@@ -248,7 +263,7 @@ class CuePolicy:
         self.route = route
         self.settings = settings or PolicySettings()
         self.verbosity = Verbosity(self.settings.verbosity)
-        self._m = _Memory(grace=self.settings.start_grace_frames)
+        self._m = _Memory()
 
     # ----------------------------------------------------------------- public API
     @property
@@ -259,6 +274,19 @@ class CuePolicy:
     @property
     def state(self) -> str:
         return self._m.state.value
+
+    def position_at(self, t: float) -> int | None:
+        """The position a where-am-I answer at time ``t`` states (None: it states none)."""
+        mem, s = self._m, self.settings
+        fresh = (mem.last_confident_t is not None
+                 and t - mem.last_confident_t <= s.position_fresh_s)
+        if mem.state is not _State.ON or not fresh or mem.against >= 2 or mem.pos is None \
+                or not mem.tight:
+            return None
+        # Dead reckoning since the newest accepted match, at the walker's own pace.
+        fps = self._pace_fps() or 0.0
+        dt = min(max(0.0, t - mem.last_accepted.t), s.position_fresh_s) if mem.last_accepted else 0
+        return int(min(self.route.n_frames - 1, math.floor(mem.pos + fps * dt + 0.5)))
 
     def start(self, t: float) -> list[Cue]:
         text = "Navigation started."
@@ -275,23 +303,29 @@ class CuePolicy:
     def update(self, m: MatchResult) -> list[Cue]:
         mem, s = self._m, self.settings
         mem.frame = m.query_index
-        if mem.arrived:
+        if mem.done:
             return []
         t = float(m.timestamp)
-        confident = m.route_index is not None and m.confidence >= s.min_confidence
-        if confident:
+        obs = None if m.route_index is None else \
+            _Obs(m.query_index, int(m.route_index), t, float(m.confidence))
+        if obs is not None and obs.confidence >= s.min_confidence:
             mem.last_confident_t = t
-        obs = _Obs(m.query_index, int(m.route_index), t) if confident else None
         if mem.state is _State.ON:
-            return self._emit(self._update_on(obs, t))
-        return self._emit(self._update_searching(obs, t))
+            cues = self._update_on(obs, t)
+        else:
+            cues = self._update_searching(obs, t)
+        if mem.arrived:
+            # Past the end: only leaving the route is still news (once).
+            cues = [c for c in cues if c.kind in (CueKind.ARRIVED, CueKind.OFF_ROUTE)]
+            if any(c.kind is CueKind.OFF_ROUTE for c in cues):
+                mem.done = True
+        return self._emit(cues)
 
     def where_am_i(self, t: float) -> list[Cue]:
         mem = self._m
-        fresh = (mem.last_confident_t is not None
-                 and t - mem.last_confident_t <= self.settings.position_fresh_s)
-        if mem.state is _State.ON and fresh and sum(mem.bad_hist) < 2 and mem.pos is not None:
-            text = self._position_words(mem.pos)
+        pos = self.position_at(t)
+        if pos is not None:
+            text = self._position_words(pos)
         elif mem.state is _State.OFF:
             last = self._last_passed_label()
             text = "Off route." + (f" Last known position after {last}." if last else "")
@@ -315,10 +349,9 @@ class CuePolicy:
     def camera_lost(self, t: float) -> list[Cue]:
         """The camera stopped delivering frames: urgent, and forget the position."""
         mem = self._m
-        mem.state, mem.grace = _State.UNKNOWN, 0
-        mem.bad_run, mem.good_run = 0, []
+        mem.state, mem.searching, mem.notice_said = _State.UNKNOWN, 0, False
+        mem.against, mem.misses, mem.good_run, mem.tight = 0, 0, [], False
         mem.window.clear()
-        mem.bad_hist.clear()
         return self._emit([Cue(CueKind.CAMERA_LOST, "Camera lost.", Priority.URGENT,
                                earcon=EARCONS[CueKind.CAMERA_LOST], time=t, frame=mem.frame)])
 
@@ -328,18 +361,28 @@ class CuePolicy:
 
     # ----------------------------------------------------------------- state machine
     def _update_searching(self, obs: _Obs | None, t: float) -> list[Cue]:
-        """UNKNOWN or OFF: wait for a sustained consistent run before trusting a position."""
+        """UNKNOWN or OFF: wait for a sustained consistent run before trusting a position.
+
+        Only confident matches join the run; a low-confidence match consistent with it is
+        neutral, one rejected frame inside the run is tolerated, two end it.
+        """
         mem, s = self._m, self.settings
         cues: list[Cue] = []
-        if obs is None:
-            mem.good_run = []
-            mem.bad_run += 1
-            if mem.state is _State.UNKNOWN and mem.bad_run >= s.off_route_frames + mem.grace:
-                mem.state = _State.OFF
-                mem.last_off_cue_t = t
-                cues.append(self._cue(CueKind.OFF_ROUTE, "Off route.", Priority.URGENT, t))
-            elif mem.state is _State.OFF and self._talks() and s.off_route_reminder_s > 0 \
-                    and mem.last_off_cue_t is not None \
+        if mem.state is _State.UNKNOWN:
+            mem.searching += 1
+            if mem.searching >= s.not_found_notice_frames and not mem.notice_said:
+                mem.notice_said = True
+                cues.append(self._cue(CueKind.INFO, "Route not found yet.", Priority.NORMAL, t))
+        confident = obs is not None and obs.confidence >= s.min_confidence
+        if not confident:
+            consistent = obs is not None and mem.good_run and \
+                self._consistent(mem.good_run[-1], obs)
+            if not consistent:
+                mem.misses += 1
+                if mem.misses >= 2:
+                    mem.good_run = []
+            if obs is None and mem.state is _State.OFF and self._talks() \
+                    and s.off_route_reminder_s > 0 and mem.last_off_cue_t is not None \
                     and t - mem.last_off_cue_t >= s.off_route_reminder_s:
                 mem.last_off_cue_t = t
                 cues.append(self._cue(CueKind.OFF_ROUTE, "Still off route.", Priority.HIGH, t))
@@ -347,15 +390,17 @@ class CuePolicy:
         if mem.good_run and not self._consistent(mem.good_run[-1], obs):
             mem.good_run = []
         mem.good_run.append(obs)
-        if len(mem.good_run) >= 2:
-            mem.bad_run = 0  # a single random confident match does not end a bad run
-        if len(mem.good_run) < s.back_on_frames:
+        mem.misses = 0
+        if len(mem.good_run) < s.back_on_frames or not self._run_is_tight(mem.good_run):
             return cues
         # Position fix: trust the run.
-        was = mem.state
-        self._fix_position(mem.good_run[-s.position_window:])
+        was, told = mem.state, mem.notice_said
+        self._fix_position(mem.good_run[-max(s.position_window, s.back_on_frames):])
         if was is _State.OFF:
             cues.append(self._cue(CueKind.BACK_ON_ROUTE, "Back on route.", Priority.HIGH, t))
+        elif told:
+            # The user heard "not found yet": tell them it now is.
+            cues.append(self._cue(CueKind.BACK_ON_ROUTE, "On route.", Priority.HIGH, t))
         elif self.verbosity is Verbosity.DETAILED:
             cues.append(self._cue(CueKind.INFO, "Position found.", Priority.NORMAL, t,
                                   earcon=EARCONS[CueKind.TICK]))
@@ -365,48 +410,57 @@ class CuePolicy:
 
     def _update_on(self, obs: _Obs | None, t: float) -> list[Cue]:
         mem, s = self._m, self.settings
-        supports = obs is not None and self._consistent(mem.last_accepted, obs, mem.pos)
-        mem.bad_hist.append(not supports)
-        if not supports:
-            if obs is not None:
+        consistent = obs is not None and self._consistent(mem.last_accepted, obs, mem.pos)
+        confident = obs is not None and obs.confidence >= s.min_confidence
+        if consistent and not confident:
+            mem.tight = False
+            return []  # neutral: neither moves the position nor counts against it
+        if not consistent:
+            mem.tight = False
+            mem.against += 1
+            if confident:
                 # A confident match that disagrees with the track: remember it as a
                 # possible start of a relocalization run.
                 if mem.good_run and not self._consistent(mem.good_run[-1], obs):
                     mem.good_run = []
                 mem.good_run.append(obs)
-            else:
+                if len(mem.good_run) >= s.back_on_frames and self._run_is_tight(mem.good_run):
+                    # The matcher consistently puts us elsewhere on the route: follow it.
+                    self._fix_position(mem.good_run[-s.position_window:])
+                    return []
+            elif obs is None:
                 mem.good_run = []
-            if len(mem.good_run) >= s.back_on_frames:
-                # The matcher consistently puts us elsewhere on the route: follow it.
-                self._fix_position(mem.good_run[-s.position_window:])
-                return []
-            # "Sustained": all but at most one of the last off_route_frames + 1 frames.
-            if sum(mem.bad_hist) >= s.off_route_frames:
-                mem.state, mem.good_run, mem.bad_run = _State.OFF, [], 0
+            if mem.against >= s.off_route_frames:
+                mem.state, mem.good_run, mem.misses, mem.tight = _State.OFF, [], 0, False
                 mem.window.clear()
                 mem.last_off_cue_t = t
                 return [self._cue(CueKind.OFF_ROUTE, "Off route.", Priority.URGENT, t)]
             return []
+        mem.against = max(0, mem.against - 2)
         mem.good_run = []
         mem.window.append(obs)
         mem.last_accepted = obs
-        est = self._estimate()
+        est, resid = self._estimate()
+        mem.tight = resid <= s.tight_residual_frames
         recent = [o.route_index for o in list(mem.window)[-s.position_window:]]
         if est >= mem.pos:
             mem.pos = est
         elif len(recent) >= s.position_window and \
                 all(r < mem.pos - s.max_step_back for r in recent):
             mem.pos = est  # sustained evidence that we are behind: accept it
+        if not mem.tight or mem.against > 0:
+            return []  # the matcher disagrees with its own track: say nothing now
         return self._position_cues(t)
 
     def _fix_position(self, run: list[_Obs]) -> None:
         """Start tracking from a trusted run of matches (first fix, rejoin, relocalize)."""
         mem, s = self._m, self.settings
-        mem.state, mem.bad_run, mem.good_run, mem.grace = _State.ON, 0, [], 0
-        mem.bad_hist = deque(maxlen=s.off_route_frames + 1)
+        mem.state, mem.against, mem.misses, mem.good_run = _State.ON, 0, 0, []
+        mem.searching, mem.notice_said = 0, False
         mem.window = deque(run, maxlen=64)
         mem.last_accepted = run[-1]
-        mem.pos = self._estimate()
+        mem.pos, resid = self._estimate()
+        mem.tight = resid <= s.tight_residual_frames
         # Landmarks clearly behind the new position were passed while we were not
         # tracking; announcing them now would be old (and maybe wrong) news.
         for i, lm in enumerate(self.route.landmarks):
@@ -415,15 +469,31 @@ class CuePolicy:
                 mem.ahead_said.add(i)
         mem.progress_said = max(mem.progress_said, self._milestone(mem.pos))
 
-    def _estimate(self) -> int:
-        """Median of the recent accepted matches, each moved forward by the current pace
-        to the time of the newest one (a plain median would lag half a window)."""
+    def _run_is_tight(self, run: list[_Obs]) -> bool:
+        """Do the run's matches lie on one forward line (none off it by more than the
+        tight residual)? A matcher stuck on one frame while the others move is not."""
+        if len(run) < 3:
+            return True
+        ts = np.array([o.t for o in run])
+        ys = np.array([o.route_index for o in run], dtype=float)
+        slope = _theil_sen(ts, ys)
+        if slope is None:
+            return True
+        resid = ys - (np.median(ys - slope * ts) + slope * ts)
+        return bool(np.max(np.abs(resid)) <= self.settings.tight_residual_frames)
+
+    def _estimate(self) -> tuple[int, float]:
+        """(position, residual of the newest match): a robust line through the recent
+        accepted matches, read at the newest one's time (a plain median would lag half
+        a window, and would follow a matcher that sticks on one frame)."""
         mem, s = self._m, self.settings
-        recent = list(mem.window)[-s.position_window:]
+        win = list(mem.window)
+        t_end = win[-1].t
+        recent = win[-s.position_window:]
         fps = self._pace_fps() or 0.0
-        t_end = recent[-1].t
         est = float(np.median([o.route_index + fps * (t_end - o.t) for o in recent]))
-        return int(min(self.route.n_frames - 1, max(0, math.floor(est + 0.5))))
+        resid = abs(win[-1].route_index - est)
+        return int(min(self.route.n_frames - 1, max(0, math.floor(est + 0.5)))), resid
 
     # ----------------------------------------------------------------- cues from position
     def _position_cues(self, t: float, quiet_progress: bool = False) -> list[Cue]:
@@ -431,6 +501,8 @@ class CuePolicy:
         pos = mem.pos
         assert pos is not None
         cues: list[Cue] = []
+        if mem.arrived:
+            return cues
         if pos >= r.n_frames - 1 - s.arrive_frames:
             mem.arrived = True
             at = [i for i, lm in enumerate(r.landmarks)
@@ -439,6 +511,11 @@ class CuePolicy:
             return [self._cue(CueKind.ARRIVED, text, Priority.HIGH, t)]
         reached = [i for i, lm in enumerate(r.landmarks)
                    if i not in mem.passed and lm.frame_index <= pos + s.landmark_reached_frames]
+        late = [i for i in reached if r.landmarks[i].frame_index < pos - s.landmark_reached_frames - 1]
+        for i in late:  # passed while the track was not tight: too late to say "reached"
+            mem.passed.add(i)
+            mem.ahead_said.add(i)
+        reached = [i for i in reached if i not in late]
         if reached:
             for i in reached:
                 mem.passed.add(i)
@@ -487,7 +564,7 @@ class CuePolicy:
         return frames_left <= s.landmark_ahead_frames
 
     def _pace_fps(self) -> float | None:
-        """Route frames per second over the last ``pace_window_s`` (least squares)."""
+        """Route frames per second over the last ``pace_window_s`` (Theil-Sen slope)."""
         mem = self._m
         if not mem.window:
             return None
@@ -496,16 +573,8 @@ class CuePolicy:
                if t_end - o.t <= self.settings.pace_window_s]
         if len(pts) < 3:
             return None
-        ts = np.array([p[0] for p in pts])
-        ys = np.array([p[1] for p in pts], dtype=float)
-        if ts[-1] - ts[0] < 1.5:
-            return None
-        # Theil-Sen slope: the median of pairwise slopes ignores a stray match.
-        i, j = np.triu_indices(len(ts), k=1)
-        dt = ts[j] - ts[i]
-        keep = dt >= 0.5
-        slope = float(np.median((ys[j] - ys[i])[keep] / dt[keep]))
-        return max(slope, 0.0)
+        slope = _theil_sen(np.array([p[0] for p in pts]), np.array([p[1] for p in pts], float))
+        return None if slope is None else max(slope, 0.0)
 
     def _milestone(self, pos: int) -> float:
         step = self._progress_step()
@@ -581,9 +650,15 @@ class CuePolicy:
         return cues
 
 
-def _lower_median(values: list[int]) -> int:
-    v = sorted(values)
-    return v[(len(v) - 1) // 2]
+def _theil_sen(ts: np.ndarray, ys: np.ndarray) -> float | None:
+    """Median of pairwise slopes (pairs at least 0.5 s apart): one stray match does not
+    tilt it. None when the points span under 1.5 s."""
+    if len(ts) < 3 or ts[-1] - ts[0] < 1.5:
+        return None
+    i, j = np.triu_indices(len(ts), k=1)
+    dt = ts[j] - ts[i]
+    keep = dt >= 0.5
+    return float(np.median((ys[j] - ys[i])[keep] / dt[keep]))
 
 
 def _round_m(d: float) -> int:

@@ -41,18 +41,22 @@ def record_route(frames: Iterable[Frame], embedder, out: Path, *, camera: str = 
     seq_to_index: dict[int, int] = {}
     skipped = 0
     try:
-        for frame in frames:
-            problem = frame_problem(frame.image)
-            if problem is not None:
-                skipped += 1
-                log.warning("frame %d skipped: %s", frame.seq, problem)
-                continue
-            idx = writer.add_frame(frame.timestamp, embedder.embed(frame.image),
-                                   thumbnail_jpeg(frame.image), frame.gnss)
-            seq_to_index[frame.seq] = idx
-            if on_frame is not None:
-                for lm in on_frame(frame, idx) or ():
-                    writer.add_landmark(idx, lm.kind, lm.label)
+        try:
+            for frame in frames:
+                problem = frame_problem(frame.image)
+                if problem is not None:
+                    skipped += 1
+                    log.warning("frame %d skipped: %s", frame.seq, problem)
+                    continue
+                idx = writer.add_frame(frame.timestamp, embedder.embed(frame.image),
+                                       thumbnail_jpeg(frame.image), frame.gnss)
+                seq_to_index[frame.seq] = idx
+                if on_frame is not None:
+                    for lm in on_frame(frame, idx) or ():
+                        writer.add_landmark(idx, lm.kind, lm.label)
+        except KeyboardInterrupt:
+            # Ctrl-C (or the service's SIGINT) is how a live recording ends: keep it.
+            log.info("recording stopped by the user after %d frames", writer.n_frames)
     except BaseException:
         writer.abort()
         if writer.n_frames == 0:
