@@ -32,7 +32,7 @@ def _walk_rows(results) -> str:
     return "\n".join(rows)
 
 
-def render(results, tab: str, tot: dict, settings) -> str:
+def render(results, tab: str, tot: dict, settings, sweep: str, matcher: str, matcher_id: str) -> str:
     pct = gw._pct
     wrong = [(r.walk.name, *x) for r in results for x in r.scores["wrong"]]
     wrong_rows = "\n".join(f"| {n} | {q} | {k} | {t} | {why} |" for n, q, k, t, why in wrong) or "| – | | | | |"
@@ -49,6 +49,8 @@ temporary folder) from the kept frames of one traverse, with synthetic landmarks
 {gw.LANDMARK_FIRST} (landmarks falling in a removed part are left out); `build_pipeline`
 + `run_walk` then navigate another traverse with the shipped model, matcher
 (`FlowParams()` defaults, online) and cue policy (`PolicySettings()` defaults, below).
+Matcher of this run: {matcher_id} (the matcher is tuned separately; rerun the command
+after it changes).
 "Where am I?" is pressed every {gw.WHERE_EVERY} query frames. Frames are assumed
 **{1 / gw.FPS:.0f} s apart** (`FPS = {gw.FPS}`; Gardens Point frames are about 1 s apart in
 reality; the corridor's rate is not published; a Nordland step is really about 10 s of a
@@ -112,17 +114,20 @@ Every wrong cue of this run:
 
 Figures (x = query frame, y = route frame; green = true range, grey columns = truly off
 route, red dots = confident matches, pink = low-confidence matches, blue = the policy's
-position, red/green vertical lines = "off route"/"back on route" cues, yellow lines =
+position, red/green vertical lines = "off route"/"back on route" cues, cyan lines =
 landmarks): `docs/img/guidance_gp_detour_day.png`, `guidance_gp_detour_night.png`,
 `guidance_gp_offroute_night.png`, `guidance_gp_first_third_night.png`.
 
 ## Before this tuning
 
-The previous policy (the same matcher, measured with the same command on the same walks):
-position claims correct 78/104 (75 %), landmark cues 34/36, "off route" within 5 frames
-1/6, "back on route" within 10 frames 3/8, **55 false "off route"** (gp_full_day alone: 9,
-in a walk that never leaves the route), "Off route." said at frame 8-9 of every night walk
-before any position fix.
+The previous policy (`intoer_app/nav/policy.py` of commit 13fb2b2), replayed on the same
+matcher answers of the walks above (matcher of 20:55 that day, `FlowParams` window 20,
+switch cost 0.2): position claims correct 196/217 (90 %), landmark cues 71/77, "off route"
+within 5 frames 1/6 (slowest 20), "back on route" within 10 frames 5/8, **21 false "off
+route"**. With the matcher of an hour earlier (window 10, no switch cost) it was 78/104
+position claims and **55 false "off route"** (9 in `gp_full_day`, a walk that never leaves
+the route), and "Off route." at frame 8-9 of every night walk before any position fix; the
+new policy gave 82/96 and 10 false alarms on those answers.
 
 ## The "off route at 0.9 s, then flip-flop" report
 
@@ -136,39 +141,44 @@ Both parts contributed; the policy's part is fixed.
   `not_found_notice_frames` frames it says once "Route not found yet." and, when it finds
   the route, "On route.".
 * **Policy**: it counted a low-confidence match as evidence of having left, and went off
-  route on 4 such frames out of 5; "back on route" took 5 matches. On Gardens Point day the
-  matcher answers the right place with confidence < 0.5 on about one frame in four, so the
-  two thresholds alternated every few frames. Now a low-confidence match consistent with
-  the track is neutral, "off route" needs `off_route_frames` = 6 frames against the track
-  (a supporting frame takes 2 off the count), and a single rejected frame inside a
-  "back on route" run is tolerated instead of restarting it.
-* **Matcher**: it also rejects runs of 3-9 consecutive frames while truly on route, with
-  confidence up to 1.00 for the rejection (e.g. Gardens Point day_right queries 46-53,
-  88-91, 140-143), and much longer ones at night, on the corridor and on Nordland. No
-  policy can tell those from truly leaving within 5 frames (below).
+  route on 4 such frames out of 5, while "back on route" took 5 matches; the matcher
+  answers the right place with low confidence often (see the precision table below), so
+  the two thresholds alternated every few frames. Now a low-confidence match consistent
+  with the track is neutral, "off route" needs `off_route_frames` frames against the track
+  (a supporting frame takes 2 off the count), a single rejected frame inside a "back on
+  route" run is tolerated, and after some seconds without support the position is
+  re-acquired from a consistent run instead of judging new matches against a stale
+  position (which had turned correct matches after a gap into "evidence" of leaving).
+* **Matcher**: it rejects runs of consecutive frames while truly on route (first column
+  below; the window-10 matcher of earlier that day: up to 8-9 on Gardens Point day, with
+  rejection confidence 1.00). No policy can tell those from truly leaving within 5 frames.
 
 ## What the matcher would need
 
-Measured on these walks' matcher streams (`FlowParams()` defaults, online):
+The matcher's answers on these walks, as the policy sees them:
 
-* **Informative rejections.** While truly on route the matcher rejects up to 8-9
-  consecutive frames on Gardens Point day (up to 33 at night, 19-20 on the corridor, 15
-  on Nordland), often with rejection confidence 1.00; after truly leaving it keeps
-  answering the route (bridging the removed part with moderate confidence 0.4-0.75) for
-  about 6 frames on `gp_detour_day`. "Off route within 5 frames" with no false alarm needs
-  on-route rejection runs shorter than 5 frames and a rejection within about 1-2 frames of
-  leaving; today the first is false on every dataset, so the policy waits for 6 frames of
-  evidence and still raises false alarms where the matcher fails for longer.
-* **No lag.** Many wrong positions are the matcher sticking on one route frame for 3-6
-  frames while the walker moves on (e.g. `gp_full_day` queries 152-155 all answered 149),
-  with confidence 0.8-0.9: confident and 3-6 frames behind. The policy reads a robust line
-  through the recent matches (which absorbs short sticks) and speaks no position on a frame
-  whose match is off that line, but a matcher whose index error is within the tolerance
-  would make position claims exact.
-* **Confidence that separates right from wrong.** Precision of matched answers by
-  confidence on `gp_full_day`: ≥ 0.5: 99/119, ≥ 0.9: 45/47, ≥ 0.95: 29/29; at night
-  nothing reaches 0.9. A confidence calibrated so that ≥ 0.5 means "within tolerance" in
-  ≥ 99 % of frames would let the policy speak earlier and more often.
+{matcher}
+
+* **Informative rejections, quickly.** "Off route within 5 frames" with no false alarm
+  needs on-route rejection runs shorter than 5 frames (first column) and a rejection within
+  1-2 frames of truly leaving. On the detour walks the matcher instead carries its path
+  along the route past the removed part (second column: truly-off frames it matched
+  confidently) -- with the matcher of 20:55 that day, on `gp_detour_day` it answered route
+  frames 81..103 for the 36 frames of the removed segment, moving forward at a plausible
+  pace with confidence 0.55-0.8, while its single-frame nearest neighbour pointed
+  elsewhere (see `docs/img/guidance_gp_detour_day.png` for this run). From the answers alone that is
+  indistinguishable from walking on; it causes the "never" in the delay column and most
+  wrong position claims. The motion prior and switch cost make leaving costly; the hidden
+  cost should win once the frames stop looking like the route.
+* **No lag or stick.** Several wrong positions are the matcher sticking on one route frame
+  for 3-6 frames while the walker moves on, or running 3-4 frames ahead, with confidence
+  0.75-0.9 (e.g. `gp_full_day` queries 153-155 and 167-169 answered 149 and 162-163 with
+  the matcher of 21:12). The policy reads a robust line through recent matches and speaks no
+  position on a frame whose match is off that line, which absorbs short sticks, not long
+  ones.
+* **Calibrated confidence.** A confidence where >= `min_confidence` means "within
+  tolerance" in >= 99 % of frames (third column) would let the policy speak earlier and be
+  right every time.
 
 ## Defaults (`PolicySettings`, TOML table `[policy]`)
 
@@ -176,15 +186,18 @@ Measured on these walks' matcher streams (`FlowParams()` defaults, online):
 
 Changed in this tuning (previous value in brackets): `off_route_frames` 6 [4] with the
 new neutral low-confidence rule; `not_found_notice_frames` 10 (new; replaces
-`start_grace_frames`, which delayed a start-of-walk "off route" that is no longer said);
-`pace_window_s` 10 [6] (a longer window for the pace makes the position line robust to a
-matcher that sticks for a few frames: position claims 82/96 vs 77/93 with 6 s);
-`tight_residual_frames` 2.0 (new); `landmark_reached_frames` 0 [1] ("reached" at, not one
-frame before, the landmark: 1 was early on Nordland's ±1 tolerance). Sweeps of the other
-knobs on the recorded matcher streams: `off_route_frames` 4 / 5 / 8 / 10 gave 21 / 14 / 9 /
-9 false alarms and slowest "off route" 9 / 10 / 13 / 16 frames (6: 10 and 11);
-`min_confidence` 0.4 / 0.6 gave 87/106 / 69/83 position claims correct (0.5: 82/96);
-`back_on_frames` 4 / 6 gave 89/104 / 84/95 with 20 / 8 false alarms.
+`start_grace_frames`, which only delayed a start-of-walk "off route" that is no longer
+said); `pace_window_s` 10 [6] (with the stuck matcher of the earlier run: 82/96 position
+claims correct vs 77/93 with 6 s); `tight_residual_frames` 2.0 (new);
+`landmark_reached_frames` 0 [1] ("reached" at, not one frame before, the landmark: 1 was
+early on Nordland's ±1 tolerance); `nn_agree_frames` 0 (new, off: requiring the
+single-frame nearest neighbour to agree removed a few wrong claims but about a fifth of
+the right ones, mostly at night; see the sweep).
+
+One knob at a time around the defaults, replayed through the policy on this run's matcher
+answers (the policy is pure, so this is what the pipeline would have said):
+
+{sweep}
 
 ## Behaviour added to the policy
 
@@ -195,6 +208,10 @@ knobs on the recorded matcher streams: `off_route_frames` 4 / 5 / 8 / 10 gave 21
   not tight is not announced late as "reached". Where-am-I states a position only when the
   track is tight and fresh, dead-reckoned at the walker's pace to the moment of asking.
 * "Back on route" / relocalization need a run whose matches lie on one forward line.
+* After `pace_window_s / 2` seconds without a supporting match the position is
+  re-acquired from a consistent run (silently), not judged against the stale position.
+* `nn_agree_frames` (off by default): optionally ignore matches whose single-frame
+  nearest neighbour disagrees.
 * After "Arrived", walking on off the end of the route gives one "Off route." (the
   off-route file (b) walks 98 frames past the end), then nothing more.
 """

@@ -184,6 +184,7 @@ class WalkResult:
     seconds: float
     scores: dict = field(default_factory=dict)
     matches: list = field(default_factory=list)  # MatchResult per step (None = skipped)
+    facts: object = None  # the RouteFacts the policy saw
 
 
 def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path) -> WalkResult:
@@ -226,8 +227,65 @@ def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path) -> WalkResul
     res = WalkResult(w, len(kept), len(pred), gt.lo, gt.hi, pred, conf, state, position,
                      heard, list(pipe.route.landmarks), time.perf_counter() - t0)
     res.matches = [s.match for s in log.steps]
+    res.facts = policy.route
     res.scores = score(res, settings)
     return res
+
+
+def replay_policy(r: WalkResult, settings: PolicySettings) -> WalkResult:
+    """The same walk's matcher answers through a fresh CuePolicy with other settings
+    (the policy is pure, so this is exactly what the pipeline would have said)."""
+    from intoer_app.nav.policy import CuePolicy
+
+    p = CuePolicy(r.facts, settings)
+    heard = [Heard(0, c.kind.value, c.text, p.position) for c in p.start(0.0)]
+    state, position = [], []
+    t = 0.0
+    for q, m in enumerate(r.matches):
+        if m is not None:
+            t = m.timestamp
+            heard += [Heard(q, c.kind.value, c.text, p.position) for c in p.update(m)]
+        if (q + 1) % WHERE_EVERY == 0:
+            heard += [Heard(q, c.kind.value, c.text, p.position_at(t)) for c in p.where_am_i(t)]
+        state.append(p.state)
+        position.append(p.position)
+    heard += [Heard(len(r.matches) - 1, c.kind.value, c.text, p.position) for c in p.finish(t)]
+    out = WalkResult(r.walk, r.n_route, r.n_query, r.gt_lo, r.gt_hi, r.pred, r.conf, state,
+                     position, heard, r.landmarks, 0.0, matches=r.matches, facts=r.facts)
+    out.scores = score(out, settings)
+    return out
+
+
+SWEEPS = {  # one knob at a time around the defaults, replayed on the recorded answers
+    "off_route_frames": (4, 5, 8, 10),
+    "min_confidence": (0.3, 0.4, 0.6),
+    "back_on_frames": (3, 4, 6),
+    "pace_window_s": (6.0,),
+    "tight_residual_frames": (1.0, 3.0),
+    "nn_agree_frames": (4, 8),
+}
+
+
+def sweep(results: list[WalkResult], base: PolicySettings) -> list[tuple[str, dict]]:
+    from dataclasses import replace
+
+    rows = [("defaults", totals(results))]
+    for key, values in SWEEPS.items():
+        for v in values:
+            st = replace(base, **{key: v})
+            rows.append((f"{key} = {v}", totals([replay_policy(r, st) for r in results])))
+    return rows
+
+
+def sweep_table(rows: list[tuple[str, dict]]) -> str:
+    out = ["| policy settings | position claims correct | landmark cues correct | off route within "
+           f"{TARGET_OFF} f (slowest) | back on route within {TARGET_BACK} f (slowest) | false off route |",
+           "|---|---|---|---|---|---|"]
+    for name, t in rows:
+        out.append(f"| {name} | {_pct(t['position'])} | {_pct(t['landmark'])} | {t['off_within'][0]}/"
+                   f"{t['off_within'][1]} ({t['off_max']}) | {t['back_within'][0]}/{t['back_within'][1]} "
+                   f"({t['back_max']}) | {t['false_off']} |")
+    return "\n".join(out)
 
 
 # ----------------------------------------------------------------------------- scoring
@@ -289,7 +347,16 @@ def score(r: WalkResult, s: PolicySettings) -> dict:
     silence = _longest(on, lambda q: q not in spoken_q)
     unloc = _longest(on, lambda q: r.state[q] != "on")
     pred_ok = (r.pred >= 0) & on & (r.pred >= lo) & (r.pred <= hi)
+    rej = r.pred < 0
+    sure = (r.pred >= 0) & (r.conf >= s.min_confidence)
+    prec_at = {}
+    for th in (0.5, 0.7, 0.9):
+        sel = (r.pred >= 0) & (r.conf >= th)
+        prec_at[th] = (int(pred_ok[sel].sum()), int(sel.sum()))
     return {
+        "matcher_reject_run_on": _longest(on, lambda q: q >= 10 and rej[q]),
+        "matcher_matched_off": (int((sure & ~on).sum()), int((~on).sum())),
+        "matcher_precision_at": prec_at,
         "position": frac(is_pos),
         "landmark": frac(is_lm),
         "off_cues": len(off_q),
@@ -454,19 +521,44 @@ def main(argv=None) -> int:
     a.json.parent.mkdir(parents=True, exist_ok=True)
     a.json.write_text(json.dumps({r.walk.name: {k: v for k, v in r.scores.items()}
                                   for r in results}, indent=1, default=str))
+    sw = sweep_table(sweep(results, settings))
+    print("\n" + sw)
     if not a.no_docs and not overrides:
-        write_docs(results, tab, tot, settings)
+        write_docs(results, tab, tot, settings, sw)
     return 0
 
 
-def write_docs(results, tab, tot, settings) -> None:
+def matcher_id() -> str:
+    """Which matcher produced the numbers: FlowParams defaults + a hash of match/*.py."""
+    from intoer_app.match.params import FlowParams
+
+    h = hashlib.sha256()
+    for f in sorted((REPO / "intoer_app" / "match").glob("*.py")):
+        h.update(f.read_bytes())
+    return f"`{FlowParams()!r}`, sources of `intoer_app/match/` sha256 {h.hexdigest()[:12]}"
+
+
+def matcher_table(results: list[WalkResult]) -> str:
+    out = ["| walk | longest run of rejections while truly on route | truly-off frames matched with "
+           "confidence >= min_confidence | precision of matches with confidence >= 0.5 / 0.7 / 0.9 |",
+           "|---|---|---|---|"]
+    for r in results:
+        s = r.scores
+        pa = s["matcher_precision_at"]
+        out.append(f"| {r.walk.name} | {s['matcher_reject_run_on']} | {s['matcher_matched_off'][0]} of "
+                   f"{s['matcher_matched_off'][1]} | " + " / ".join(_pct(pa[k]) for k in (0.5, 0.7, 0.9)) + " |")
+    return "\n".join(out)
+
+
+def write_docs(results, tab, tot, settings, sw) -> None:
     from guidance_doc import render  # benchmarks/guidance_doc.py: the page around the numbers
 
     for r in results:
         if r.walk.name in ("gp_detour_day", "gp_detour_night", "gp_offroute_night",
                            "gp_first_third_night"):
             timeline_png(REPO / "docs" / "img" / f"guidance_{r.walk.name}.png", r)
-    (REPO / "docs" / "guidance.md").write_text(render(results, tab, tot, settings))
+    (REPO / "docs" / "guidance.md").write_text(
+        render(results, tab, tot, settings, sw, matcher_table(results), matcher_id()))
 
 
 if __name__ == "__main__":

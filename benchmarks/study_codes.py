@@ -88,7 +88,7 @@ def main(argv=None) -> int:
             res.setdefault(name, {})[p] = m
         print(f"{name}: " + " ".join(f"{p} R@1 {sc.fmt(res[name][p]['recall_at_1'], 2)} F1 {sc.fmt(res[name][p]['f1'], 2)}"
                                      for p in pairs), file=sys.stderr, flush=True)
-    sc.write_json(a.out, res)
+    sc.write_json(a.out, {"flow_params": base.__dict__, **res})
     print("cells recall@1 / online F1 / AUC-PR\n")
     print("| descriptor / normalization | " + " | ".join(pairs) + " | mean F1 |\n|" + "---|" * (len(pairs) + 2))
     for name, r in res.items():

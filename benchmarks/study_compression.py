@@ -64,7 +64,7 @@ def main(argv=None) -> int:
             print(f"cut {cut} D={d}: " + " ".join(f"{sc.fmt(pool_res[f'{cut} D={d}'][p]['f1'], 2)}" for p in pairs),
                   file=sys.stderr, flush=True)
     res.update({f"blocks {k}": v for k, v in pool_res.items()})
-    sc.write_json(a.out, {"seed": sc_seed, "rows": res})
+    sc.write_json(a.out, {"seed": sc_seed, "flow_params": params.__dict__, "rows": res})
     print("blocks 7+10 unless named; cells recall@1 / online F1\n")
     print("| D | " + " | ".join(pairs) + " | mean F1 | ms/query (mean) |\n|" + "---|" * (len(pairs) + 3))
     for d, r in res.items():

@@ -4,7 +4,7 @@
 
 Runs ``intoer eval --plots`` (its function) on Gardens Point day_right vs day_left, whole
 route and with the first third of the database removed (Fig. 18 protocol), and on the
-corridor, then writes small copies (<= 400 px, PNG level 9) into ``docs/img/``.
+corridor, then writes small copies (<= 300 px, PNG level 9) into ``docs/img/``.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ RUNS = {
 }
 
 
-def shrink(src: Path, dst: Path, side: int = 400) -> None:
+def shrink(src: Path, dst: Path, side: int = 300) -> None:
     img = cv2.imread(str(src))
     s = min(1.0, side / max(img.shape[:2]))
     if s < 1:

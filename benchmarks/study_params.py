@@ -66,7 +66,7 @@ def main(argv=None) -> int:
         db = data[p][0][data[p][2]]
         mean, std = route_statistics(db)
         auto_c[p] = resolve_hidden_cost(base, standardize(db, mean, std))
-    res: dict = {"auto_c": auto_c, "c": {}, "k_plus_1": {}, "window": {}, "grid": {}}
+    res: dict = {"flow_params": base.__dict__, "auto_c": auto_c, "c": {}, "k_plus_1": {}, "window": {}, "grid": {}}
     for c in CS:
         res["c"][str(c)] = {p: sc.run_app("online", data[p], base.with_(c=c)) for p in pairs}
         print(f"c={c}: " + " ".join(f"{sc.fmt(res['c'][str(c)][p]['f1'], 2)}" for p in pairs), file=sys.stderr, flush=True)
@@ -82,10 +82,11 @@ def main(argv=None) -> int:
                 r = sc.run_app("online", data["gp_right_vs_left"], base.with_(c=c, k_plus_1=k))
                 res["grid"][f"{c}|{k}"] = r
     sc.write_json(a.out, res)
+    print(f"matcher defaults: {base}\n")
     print("auto c per route: " + ", ".join(f"{p} {v:.3f}" for p, v in auto_c.items()))
-    print(table("hidden cost c (k+1 = 4, W = 10); cells precision / recall / **F1**", res["c"], pairs))
-    print(table("children k+1 (c = auto, W = 10)", res["k_plus_1"], pairs))
-    print(table("window W (c = auto, k+1 = 4)", res["window"], pairs))
+    print(table(f"hidden cost c (k+1 = {base.k_plus_1}, W = {base.window}); cells precision / recall / **F1**", res["c"], pairs))
+    print(table(f"children k+1 (c = auto, W = {base.window})", res["k_plus_1"], pairs))
+    print(table(f"window W (c = auto, k+1 = {base.k_plus_1})", res["window"], pairs))
     if res["grid"]:
         print("\nGardens Point right vs left, F1 over c x k+1\n")
         print("| c \\ k+1 | 2 | 4 | 6 |\n|---|---|---|---|")

@@ -70,7 +70,8 @@ def main(argv=None) -> int:
                 res.setdefault(pair, {}).setdefault(proto, {})[name] = m
             print(f"{pair} {proto}: " + " ".join(f"{n.split(',')[0][:7]} P{sc.fmt(r['precision'], 2)}"
                                                   for n, r in res[pair][proto].items()), file=sys.stderr, flush=True)
-    sc.write_json(a.out, res)
+    sc.write_json(a.out, {"flow_params": BASE.__dict__, **res})
+    print(f"matcher defaults: {BASE}")
     for pair, protos in res.items():
         print(f"\n**{pair}** - cells precision / recall / F1 (drop: {', '.join(f'{k} {v}' for k, v in protocols(pair, 10**6).items() if v)})\n")
         print("| matcher | " + " | ".join(protos) + " |\n|" + "---|" * (len(protos) + 1))

@@ -5,7 +5,14 @@ import itertools
 import numpy as np
 import pytest
 
-from intoer_app.match.flow import integer_costs, motion_step_cost, solve_dp, solve_ortools
+from intoer_app.match.flow import (
+    best_over_paces,
+    integer_costs,
+    motion_step_cost,
+    solve_dp,
+    solve_dp_paces,
+    solve_ortools,
+)
 
 
 def brute_force(match_cost, c, k_plus_1, scale=1000, step=None, switch=0.0):
@@ -103,3 +110,20 @@ def test_follows_planted_diagonal_and_leaves_it_where_it_is_absent():
     assert np.array_equal(path.columns[on], truth[on])
     # and without a hidden option (c huge) every row is forced onto a match
     assert solve_ortools(cost, 5.0, 4).matched.all()
+
+
+def test_vectorized_multi_pace_dp_equals_one_dp_per_pace():
+    rng = np.random.default_rng(9)
+    steps = [motion_step_cost(4, 0.2, v) for v in (0.5, 1.0, 1.5, 2.0)]
+    offsets = [750, 0, 750, 750]
+    for _ in range(20):
+        t, n = rng.integers(2, 12), rng.integers(3, 40)
+        cost = rng.random((t, n)) * 1.2
+        a = best_over_paces([solve_dp(cost, 0.9, 4, 1000, sc, 0.3) for sc in steps], offsets)
+        b = solve_dp_paces(cost, 0.9, 4, 1000, steps, 0.3, offsets)
+        assert np.array_equal(a.best_m, b.best_m) and np.array_equal(a.best_h, b.best_h)
+        assert a.path.rows() == b.path.rows() and a.path.cost == b.path.cost
+    # and a single pace equals brute force
+    cost = rng.random((4, 6))
+    assert solve_dp_paces(cost, 0.5, 3, 1000, [motion_step_cost(3, 0.15)], 0.1).path.cost == brute_force(
+        cost, 0.5, 3, step=motion_step_cost(3, 0.15), switch=0.1)

@@ -94,3 +94,16 @@ def test_bad_input_gives_clear_errors():
         mt.push(query[0][:10])
     with pytest.raises(ConfigError, match="k_plus_1"):
         FlowParams(k_plus_1=0)
+
+
+@pytest.mark.parametrize("pace", [0.5, 1.0, 2.0])
+def test_online_tracks_walks_slower_or_faster_than_the_recording(pace):
+    rng = np.random.default_rng(4)
+    route, _, _ = synthetic_walk(seed=4)
+    truth = (5 + np.arange(0, 100 if pace < 1 else 50) * pace).astype(int)
+    truth = truth[truth < len(route)]
+    query = route[truth] + 2.0 + 0.6 * rng.normal(size=(truth.size, route.shape[1])).astype(np.float32)
+    m, s = route_stats(route)
+    res = make_matcher("online", route, m, s).run(query)
+    pred = np.array([-1 if r.route_index is None else r.route_index for r in res])
+    assert np.mean(np.abs(pred - truth) <= 2) > 0.9

@@ -327,3 +327,19 @@ def test_policy_is_deterministic():
     a = [c for m in stream for c in p1.update(m)]
     b = [c for m in stream for c in p2.update(m)]
     assert a == b and len(a) > 3
+
+
+def test_gap_in_support_then_resume_is_not_off_route():
+    """A stretch of low-confidence answers then a few rejections (the night matcher on
+    Gardens Point), then confident matches again further along: no "off route"; the
+    position is re-acquired from the new run and the next landmark is announced."""
+    stream = [on(q, q) for q in range(31)]
+    stream += [on(q, q, conf=0.2) for q in range(31, 41)]  # neutral, 4.5 s
+    stream += [off(q) for q in range(41, 45)]  # 4 against: below the threshold
+    stream += [on(q, q) for q in range(45, 70)]
+    p = CuePolicy(facts())
+    cues = run(p, stream)
+    kinds = [k for _, k, _ in cues]
+    assert CueKind.OFF_ROUTE not in kinds and CueKind.BACK_ON_ROUTE not in kinds
+    assert ("Reached crossing." in [t for _, _, t in cues])
+    assert abs(p.position - 69) <= 1

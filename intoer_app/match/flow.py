@@ -77,11 +77,25 @@ def _step_costs(step_cost: np.ndarray | None, k_plus_1: int, scale: int) -> np.n
     return np.rint(sc * scale).astype(np.int64)
 
 
-def motion_step_cost(k_plus_1: int, penalty: float) -> np.ndarray:
-    """``penalty * |s - 1|``: walking on at the recording's pace is free, standing still
-    or skipping frames costs a little, so near-ties along the route go to the steady walk
-    instead of a path that stalls on one look-alike frame."""
-    return penalty * np.abs(np.arange(k_plus_1) - 1.0)
+def motion_step_cost(k_plus_1: int, penalty: float, pace: float = 1.0) -> np.ndarray:
+    """``penalty * (|s - pace| - min_s |s - pace|)``: walking on at ``pace`` route frames
+    per query frame is free (for a half-integer pace both neighbouring steps are free, so
+    e.g. pace 0.5 alternates 0/1 at no cost), other steps cost a little, so near-ties along
+    the route go to a steady walk instead of a path that stalls on one look-alike frame."""
+    d = np.abs(np.arange(k_plus_1) - float(pace))
+    return penalty * (d - d.min())
+
+
+def best_over_paces(results: list["DPResult"], offsets: list[int] | None = None) -> "DPResult":
+    """Several pace hypotheses solved on the same window: the cheapest path (plus the
+    hypothesis' integer ``offset``, its prior cost) wins, and the per-node tables are the
+    element-wise minimum (the cheapest explanation of each node under any pace), which is
+    what the confidence margins need."""
+    offsets = offsets or [0] * len(results)
+    best = min(range(len(results)), key=lambda i: results[i].path.cost + offsets[i])
+    bm = np.minimum.reduce([r.best_m + o for r, o in zip(results, offsets)])
+    bh = np.minimum.reduce([r.best_h + o for r, o in zip(results, offsets)])
+    return DPResult(bm, bh, results[best].path)
 
 
 def _node_ids(t: int, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -242,3 +256,68 @@ def solve_dp(
         if i:
             j, state = (int(col_m[i, j]), bool(was_m_m[i, j])) if state else (int(col_h[i, j]), bool(was_m_h[i, j]))
     return DPResult(best_m, best_h, FlowPath(cols, matched, cost))
+
+
+def _shift_min(b: np.ndarray, sc: np.ndarray, big: int) -> tuple[np.ndarray, np.ndarray]:
+    """Batched ``_left_window_min``: b (P, n), sc (P, K) -> min over s of b[:, j-s] +
+    sc[:, s] and the argmin column, both (P, n). First minimum wins (smallest s)."""
+    p, n = b.shape
+    k = sc.shape[1]
+    pad = np.full((p, n + k - 1), big, np.int64)
+    pad[:, k - 1:] = b
+    cand = np.stack([pad[:, k - 1 - s : k - 1 - s + n] for s in range(k)])  # (K, P, n)
+    cand = np.minimum(cand + sc.T[:, :, None], big)
+    s = np.argmin(cand, axis=0)
+    return np.take_along_axis(cand, s[None], 0)[0], np.arange(n)[None, :] - s
+
+
+def solve_dp_paces(
+    match_cost: np.ndarray, hidden_cost: float | np.ndarray, k_plus_1: int, scale: int,
+    step_costs: list[np.ndarray], switch_cost: float = 0.0, offsets: list[int] | None = None,
+) -> DPResult:
+    """``best_over_paces`` of ``solve_dp`` for every step-cost hypothesis, computed in one
+    vectorized pass (same integer arithmetic, same tie rules; tests check equality)."""
+    mi, hi = integer_costs(match_cost, hidden_cost, scale)
+    t, n = mi.shape
+    if t == 0 or n == 0:
+        raise FlowError("flow graph: empty cost matrix")
+    sc = np.stack([_step_costs(x, k_plus_1, scale) for x in step_costs])  # (P, K)
+    npace = sc.shape[0]
+    free = np.zeros_like(sc)
+    sw = int(round(switch_cost * scale))
+    off = np.asarray(offsets if offsets is not None else [0] * npace, np.int64)[:, None]
+    big = np.iinfo(np.int64).max // 4
+    mi_eff = np.where(mi < hi + 2 * sw, mi, big)
+    bm = np.empty((t, npace, n), np.int64)
+    bh = np.empty((t, npace, n), np.int64)
+    col_m, col_h = np.empty((t, npace, n), np.int64), np.empty((t, npace, n), np.int64)
+    was_m_m, was_m_h = np.empty((t, npace, n), bool), np.empty((t, npace, n), bool)
+    bm[0], bh[0] = mi_eff[0][None] + off, hi[0][None] + off
+    for i in range(1, t):
+        pm, ph = bm[i - 1], bh[i - 1]
+        mm, amm = _shift_min(pm, sc, big)
+        hm, ahm = _shift_min(np.minimum(ph + sw, big), free, big)
+        mh, amh = _shift_min(np.minimum(pm + sw, big), free, big)
+        hh, ahh = _shift_min(ph, free, big)
+        fm = mm <= hm
+        bm[i] = np.minimum(mi_eff[i][None] + np.where(fm, mm, hm), big)
+        col_m[i], was_m_m[i] = np.where(fm, amm, ahm), fm
+        fm = mh < hh
+        bh[i] = np.minimum(hi[i][None] + np.where(fm, mh, hh), big)
+        col_h[i], was_m_h[i] = np.where(fm, amh, ahh), fm
+    # winner: the hypothesis with the cheapest path (first on ties), as best_over_paces
+    lm, lh = bm[-1].min(axis=1), bh[-1].min(axis=1)
+    pbest = int(np.argmin(np.minimum(lm, lh)))
+    jm, jh = int(np.argmin(bm[-1, pbest])), int(np.argmin(bh[-1, pbest]))
+    state = bool(bm[-1, pbest, jm] < bh[-1, pbest, jh])
+    j = jm if state else jh
+    cost = int((bm[-1, pbest, jm] if state else bh[-1, pbest, jh]) - off[pbest, 0])
+    cols, matched = np.empty(t, np.int64), np.empty(t, bool)
+    for i in range(t - 1, -1, -1):
+        cols[i], matched[i] = j, state
+        if i:
+            if state:
+                j, state = int(col_m[i, pbest, j]), bool(was_m_m[i, pbest, j])
+            else:
+                j, state = int(col_h[i, pbest, j]), bool(was_m_h[i, pbest, j])
+    return DPResult(bm.min(axis=1), bh.min(axis=1), FlowPath(cols, matched, cost))

@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from intoer_app.match.base import check_query, check_route
-from intoer_app.match.flow import solve_dp, solve_ortools
-from intoer_app.match.online import confidence_from_dp, resolve_hidden_cost
+from intoer_app.match.online import confidence_from_dp, resolve_hidden_cost, solve_window
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
 from intoer_app.match.similarity import RunningStandardizer, cosine_distance, standardize
@@ -33,8 +32,7 @@ class OfflineFlowMatcher:
     def _solve(self, qz: np.ndarray) -> tuple[np.ndarray, list]:
         p = self.params
         cost = cosine_distance(qz, self.route_z)
-        path = (solve_ortools(cost, self.c, p.k_plus_1, p.f, p.scale, p.step_cost(), p.switch_cost) if p.solver == "ortools"
-                else solve_dp(cost, self.c, p.k_plus_1, p.scale, p.step_cost(), p.switch_cost).path)
+        _, path = solve_window(cost, self.c, p)
         return cost, path.rows()
 
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
@@ -42,11 +40,9 @@ class OfflineFlowMatcher:
         self._z.append(self._std.push(check_query(desc, self.route_z.shape[1])))
         qz = np.stack(self._z)
         cost = cosine_distance(qz, self.route_z)
-        dp = solve_dp(cost, self.c, p.k_plus_1, p.scale, p.step_cost(), p.switch_cost)
-        j, m = int(dp.path.columns[-1]), bool(dp.path.matched[-1])
-        if p.solver == "ortools":
-            j, m = solve_ortools(cost, self.c, p.k_plus_1, p.f, p.scale, p.step_cost(), p.switch_cost).rows()[-1]
-        conf = confidence_from_dp(dp, j, m, p.k_plus_1, p.scale)
+        dp, path = solve_window(cost, self.c, p)
+        j, m = int(path.columns[-1]), bool(path.matched[-1])
+        conf = confidence_from_dp(dp, j, m, p.k_plus_1, p.scale) if dp is not None else float(m)
         return MatchResult(len(self._z) - 1, j if m else None, conf, float(1 - cost[-1, j]),
                            int(np.argmin(cost[-1])), float(timestamp))
 

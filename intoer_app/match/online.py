@@ -23,7 +23,7 @@ from collections import deque
 import numpy as np
 
 from intoer_app.match.base import check_query, check_route
-from intoer_app.match.flow import DPResult, solve_dp, solve_ortools
+from intoer_app.match.flow import DPResult, FlowPath, solve_dp_paces, solve_ortools
 from intoer_app.match.hidden_cost import auto_hidden_cost
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
@@ -52,6 +52,20 @@ def confidence_from_dp(dp: DPResult, column: int, matched: bool, k_plus_1: int, 
     return float(1.0 - np.exp(-margin / CONF_TAU))
 
 
+def solve_window(cost: np.ndarray, c: float, p: FlowParams) -> tuple[DPResult | None, FlowPath]:
+    """Solve one graph under every pace hypothesis; the cheapest path wins. Returns the
+    combined DP tables (None when f > 1, where the DP does not apply) and the path, from
+    OR-Tools or the DP per ``p.solver``."""
+    dp = None
+    offsets = [0 if v == 1.0 else int(round(p.pace_prior * p.scale)) for v in p.paces]
+    if p.f == 1:
+        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, p.step_costs(), p.switch_cost, offsets)
+    if p.solver == "ortools":
+        paths = [solve_ortools(cost, c, p.k_plus_1, p.f, p.scale, sc, p.switch_cost) for sc in p.step_costs()]
+        return dp, paths[int(np.argmin([q.cost + o for q, o in zip(paths, offsets)]))]
+    return dp, dp.path  # type: ignore[union-attr]
+
+
 class OnlineFlowMatcher:
     """Sliding-window flow matcher (see the module doc)."""
 
@@ -71,11 +85,7 @@ class OnlineFlowMatcher:
         sim = self.route_z @ z
         self._rows.append(np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32))
         cost = np.stack(self._rows)
-        dp = solve_dp(cost, self.c, p.k_plus_1, p.scale, p.step_cost(), p.switch_cost) if p.f == 1 else None
-        if p.solver == "ortools":
-            path = solve_ortools(cost, self.c, p.k_plus_1, p.f, p.scale, p.step_cost(), p.switch_cost)
-        else:
-            path = dp.path  # type: ignore[union-attr]
+        dp, path = solve_window(cost, self.c, p)
         j, matched = int(path.columns[-1]), bool(path.matched[-1])
         conf = confidence_from_dp(dp, j, matched, p.k_plus_1, p.scale) if dp is not None else float(matched)
         if matched and conf < p.min_confidence:

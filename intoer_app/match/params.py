@@ -17,12 +17,8 @@ from intoer_app.errors import ConfigError
 class FlowParams:
     """Parameters of the data association graph (seed 002 Sec. 3.2 / 4.6) and its use.
 
-    Costs live in "row-normalized distance" units (see ``match/similarity.py``): for each
-    query frame, ``d = 1 - cos`` against every route frame, then the row's own spread is
-    taken out, ``(d - median_row) / scale_row``, so a typical non-matching route frame
-    costs about 0 and a clear match is several units negative. The whole row is shifted
-    by a constant before it goes into the graph so every cost is non-negative; that shift
-    changes every path by the same amount and so never changes the optimum.
+    Costs are in distance units, ``d = 1 - cos`` of standardized descriptors, in [0, 2]
+    (``match/similarity.py``): a matching node costs its ``d``, a hidden node ``c``.
 
     ``c``: cost of entering a hidden (off-route) node, in the same units, or ``"auto"``
         to derive it from the route itself (``match/hidden_cost.py``).
@@ -32,6 +28,14 @@ class FlowParams:
         to the route should move along it at about the recording's pace. Hidden (off-route)
         stretches move freely. On every public set it removed most near-miss errors
         (index off by 3-5) and spurious matches that stall on one look-alike frame.
+    ``paces``: the walk's pace relative to the recording is unknown (the user may walk
+        slower, or the camera run at another frame rate), so each window is solved once
+        per pace hypothesis (route frames per query frame) with the motion prior centred
+        on it, and the cheapest solution wins. Without this a pace-1 prior broke walks
+        replayed at 0.5x or 2x (F1 0.2-0.6 on Gardens Point).
+    ``pace_prior``: cost added to a window explained at a pace other than 1 (the
+        recording's), so the permissive half-integer paces only win when the walk really
+        is slower or faster, not to let a path wiggle onto look-alike frames.
     ``switch_cost``: extra cost on edges between a matching and a hidden node, so that
         leaving or rejoining the route takes a few frames of evidence, not one odd frame.
     ``f``: units of flow (the paper uses 1; 1 gives a single path).
@@ -53,9 +57,11 @@ class FlowParams:
     c: float | Literal["auto"] = "auto"
     k_plus_1: int = 4
     step_penalty: float = 0.2
-    switch_cost: float = 0.2
+    paces: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0)
+    pace_prior: float = 0.75
+    switch_cost: float = 0.3
     f: int = 1
-    window: int = 20
+    window: int = 30
     prior_frames: float = 10.0
     ratio: float = 0.9
     min_confidence: float = 0.0
@@ -67,6 +73,8 @@ class FlowParams:
             raise ConfigError(f"match params: k_plus_1 must be >= 1, got {self.k_plus_1}")
         if self.step_penalty < 0:
             raise ConfigError(f"match params: step_penalty must be >= 0, got {self.step_penalty}")
+        if not self.paces or any(not 0 <= v <= self.k_plus_1 - 1 for v in self.paces):
+            raise ConfigError(f"match params: paces must be in [0, k_plus_1 - 1], got {self.paces}")
         if self.switch_cost < 0:
             raise ConfigError(f"match params: switch_cost must be >= 0, got {self.switch_cost}")
         if self.f < 1:
@@ -84,11 +92,11 @@ class FlowParams:
         if self.scale < 1:
             raise ConfigError(f"match params: scale must be >= 1, got {self.scale}")
 
-    def step_cost(self):
-        """Per-step edge costs (k+1,) for the flow graph."""
+    def step_costs(self) -> list:
+        """Per-step matching->matching edge costs (k+1,), one array per pace hypothesis."""
         from intoer_app.match.flow import motion_step_cost
 
-        return motion_step_cost(self.k_plus_1, self.step_penalty)
+        return [motion_step_cost(self.k_plus_1, self.step_penalty, v) for v in self.paces]
 
     def with_(self, **changes: object) -> "FlowParams":
         """A copy with some fields changed (validated again)."""

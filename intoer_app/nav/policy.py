@@ -3,8 +3,11 @@
 Pure and deterministic: no clocks, no I/O. Time comes from the ``MatchResult``
 timestamps and the ``t`` arguments, so a replayed walk produces exactly the cues of the
 live walk. A wrong confident cue is worse than silence, hence the hysteresis: one odd
-frame never flips on/off route, nothing about position is said while confidence is low,
-and the position estimate is a median that never steps backwards on one frame.
+frame never flips on/off route, nothing about position is said while confidence is low
+or while the newest match is off the track's line, "off route" is never said before the
+first position fix, and the position estimate is a robust line through recent matches
+that never steps backwards on one frame. The thresholds come from real walks that leave
+the route and rejoin it (``benchmarks/guidance_walks.py``, ``docs/guidance.md``).
 """
 
 from __future__ import annotations
@@ -62,6 +65,11 @@ class PolicySettings:
     # frames without a position fix say "Route not found yet." once -- never "off route",
     # because the matcher may simply not have settled (or it is dark).
     not_found_notice_frames: int = 10
+    # A match counts as evidence only when the single-frame nearest neighbour lies within
+    # this many route frames of it (0 disables): a sequence matcher that carries its path
+    # along the route while the frames themselves point elsewhere (walking through a part
+    # that is not on the route) is not evidence of a position.
+    nn_agree_frames: int = 0
     # Consecutive confident, mutually consistent matches before "back on route"
     # (a single rejected frame inside the run is tolerated).
     back_on_frames: int = 5
@@ -228,6 +236,7 @@ class _Obs:
     route_index: int
     t: float
     confidence: float = 1.0
+    agrees: bool = True  # the single-frame nearest neighbour is near route_index
 
 
 @dataclass
@@ -307,7 +316,9 @@ class CuePolicy:
             return []
         t = float(m.timestamp)
         obs = None if m.route_index is None else \
-            _Obs(m.query_index, int(m.route_index), t, float(m.confidence))
+            _Obs(m.query_index, int(m.route_index), t, float(m.confidence),
+                 s.nn_agree_frames <= 0 or m.best_index is None
+                 or abs(m.best_index - m.route_index) <= s.nn_agree_frames)
         if obs is not None and obs.confidence >= s.min_confidence:
             mem.last_confident_t = t
         if mem.state is _State.ON:
@@ -373,7 +384,7 @@ class CuePolicy:
             if mem.searching >= s.not_found_notice_frames and not mem.notice_said:
                 mem.notice_said = True
                 cues.append(self._cue(CueKind.INFO, "Route not found yet.", Priority.NORMAL, t))
-        confident = obs is not None and obs.confidence >= s.min_confidence
+        confident = self._confident(obs)
         if not confident:
             consistent = obs is not None and mem.good_run and \
                 self._consistent(mem.good_run[-1], obs)
@@ -411,7 +422,21 @@ class CuePolicy:
     def _update_on(self, obs: _Obs | None, t: float) -> list[Cue]:
         mem, s = self._m, self.settings
         consistent = obs is not None and self._consistent(mem.last_accepted, obs, mem.pos)
-        confident = obs is not None and obs.confidence >= s.min_confidence
+        confident = self._confident(obs)
+        stale = mem.last_accepted is None or t - mem.last_accepted.t > s.pace_window_s / 2
+        if stale and confident:
+            # No support for a while: the old position says little about where a new
+            # match should be, so re-acquire it from a consistent run, as when rejoining
+            # (silently: the user was never told "off route").
+            mem.tight = False
+            if mem.good_run and not self._consistent(mem.good_run[-1], obs):
+                mem.good_run = []
+            mem.good_run.append(obs)
+            if len(mem.good_run) >= 2:
+                mem.against = max(0, mem.against - 2)
+            if len(mem.good_run) >= s.back_on_frames and self._run_is_tight(mem.good_run):
+                self._fix_position(mem.good_run[-max(s.position_window, s.back_on_frames):])
+            return []
         if consistent and not confident:
             mem.tight = False
             return []  # neutral: neither moves the position nor counts against it
@@ -489,10 +514,11 @@ class CuePolicy:
         mem, s = self._m, self.settings
         win = list(mem.window)
         t_end = win[-1].t
-        recent = win[-s.position_window:]
+        recent = [o for o in win[-s.position_window:] if t_end - o.t <= s.pace_window_s]
         fps = self._pace_fps() or 0.0
         est = float(np.median([o.route_index + fps * (t_end - o.t) for o in recent]))
-        resid = abs(win[-1].route_index - est)
+        # Fewer than 3 recent matches: a position, but not one to speak.
+        resid = abs(win[-1].route_index - est) if len(recent) >= 3 else math.inf
         return int(min(self.route.n_frames - 1, max(0, math.floor(est + 0.5)))), resid
 
     # ----------------------------------------------------------------- cues from position
@@ -634,6 +660,11 @@ class CuePolicy:
         dq = max(1, obs.query_index - prev.query_index)
         step = obs.route_index - (prev.route_index if ref is None else ref)
         return -self.settings.max_step_back <= step <= self.settings.max_step_forward * dq
+
+    def _confident(self, obs: _Obs | None) -> bool:
+        """Evidence that may move the position: confident, and the matcher's sequence
+        answer agrees with the single-frame nearest neighbour."""
+        return obs is not None and obs.confidence >= self.settings.min_confidence and obs.agrees
 
     def _talks(self) -> bool:
         return self.verbosity is not Verbosity.QUIET
