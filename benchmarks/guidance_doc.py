@@ -87,6 +87,9 @@ remapped onto the kept route frames with `GroundTruth.restrict` / `drop_db`.
   "off route", and from the first truly-on frame after an off part (or the walk's start,
   when it starts off route) to the first "back on route"/"on route"; `0 f` = announced on
   that very frame; "never" = not announced before the truth changed again.
+* **"off route" / "back on route" cues**: how often the state was announced (reminders
+  not counted); with one truly-off part per walk, 1 / 1 is a calm stream, more is
+  flip-flopping.
 * **Longest silence on route**: the longest run of truly-on frames without any spoken
   cue (where-am-I answers excluded). **Longest unlocalized**: truly-on frames while the
   policy had no position (it says nothing about position then).

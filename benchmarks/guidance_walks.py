@@ -360,6 +360,8 @@ def score(r: WalkResult, s: PolicySettings) -> dict:
         "position": frac(is_pos),
         "landmark": frac(is_lm),
         "off_cues": len(off_q),
+        "state_cues": (sum(1 for h in r.heard if h.kind == CueKind.OFF_ROUTE.value
+                           and h.text.startswith("Off route")), len(back_q)),
         "false_off": sum(1 for q in off_q if on[min(q, len(on) - 1)]),
         "off_delay": off_delay,
         "back_delay": back_delay,
@@ -406,7 +408,8 @@ def _delays(ds: list[int | None]) -> str:
 def table(results: list[WalkResult]) -> str:
     head = ("| walk | route / query frames | matcher P / R | position claims correct | "
             "landmark cues correct | off route: delay | back on route: delay | false off route | "
-            "longest silence on route | longest unlocalized on route |")
+            "\"off route\" / \"back on route\" cues | longest silence on route | "
+            "longest unlocalized on route |")
     rows = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in results:
         s = r.scores
@@ -414,6 +417,7 @@ def table(results: list[WalkResult]) -> str:
             f"| {r.walk.name} | {r.n_route} / {r.n_query} | {s['matcher_precision']:.2f} / "
             f"{s['matcher_recall']:.2f} | {_pct(s['position'])} | {_pct(s['landmark'])} | "
             f"{_delays(s['off_delay'])} | {_delays(s['back_delay'])} | {s['false_off']} | "
+            f"{s['state_cues'][0]} / {s['state_cues'][1]} | "
             f"{s['longest_silence_on'] / FPS:.0f} s | {s['longest_unlocalized_on'] / FPS:.0f} s |")
     return "\n".join(rows)
 

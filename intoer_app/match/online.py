@@ -1,7 +1,10 @@
 """Online matching: the paper's graph over a sliding window of the last W query frames.
 
-Each new frame adds a row of distances; the window graph is solved and the *last* row's
-node is the answer for that frame (route index when it went through a matching node,
+Each new frame adds a row of distances (``d = 1 - cos`` against every route frame, the
+query standardized with running statistics); the window graph (W = 30 by default,
+about 30 s of walking at 1 frame/s) is solved once per pace hypothesis
+(``FlowParams.paces``) and the *last* row's node of the cheapest solution is the answer
+for that frame (route index when it went through a matching node,
 ``None`` = off route when through a hidden node). Only frames up to the current one are
 used, so a live walk and a replay give the same answers.
 

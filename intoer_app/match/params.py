@@ -45,7 +45,9 @@ class FlowParams:
     ``ratio``: ratio-test threshold of the single-frame matcher (best/second-best distance
         in ``1 - cos`` units, accepted when below it).
     ``min_confidence``: the online matcher answers "off route" for a matched frame whose
-        confidence is below this (a wrong confident cue is worse than silence).
+        confidence is below this (a wrong confident cue is worse than silence). 0.3 lifted
+        off-route precision (0.70 -> 0.83, 0.82 -> 0.90 on the Gardens Point off-route
+        file) at a recall cost of at most 0.04 on the aligned sets.
     ``scale``: integer scaling of costs for OR-Tools (costs are rounded to 1/scale).
     ``solver``: ``"ortools"`` (the paper's min-cost flow, OR-Tools SimpleMinCostFlow) or
         ``"dp"`` (default: the same optimum computed as a shortest path over the same DAG,
@@ -64,7 +66,7 @@ class FlowParams:
     window: int = 30
     prior_frames: float = 10.0
     ratio: float = 0.9
-    min_confidence: float = 0.0
+    min_confidence: float = 0.3
     scale: int = 1000
     solver: Literal["ortools", "dp"] = "dp"
 

@@ -19,8 +19,10 @@ statistics are the best guess before the walk says anything (same place, same ca
 and, unlike zero-mean/unit-std, they already remove the common image component.
 
 Units: ``cos`` in [-1, 1] is the cosine similarity of the L2-normalized standardized
-vectors; the distance is ``d = 1 - cos`` in [0, 2] (0 = identical direction).
-``row_normalize`` then expresses a row of distances in units of that row's own spread.
+vectors; the distance (graph cost) is ``d = 1 - cos`` in [0, 2] (0 = identical
+direction, ~1 = unrelated frames). The paper's cost 1/cos is undefined at cos <= 0,
+which standardized descriptors reach for most non-matching pairs; 1 - cos is monotone
+in cos like it and bounded.
 """
 
 from __future__ import annotations
@@ -104,22 +106,6 @@ def cosine_distance(query_z: np.ndarray, route_z: np.ndarray) -> np.ndarray:
     """``1 - cos`` for L2-normalized rows: (T, D) x (N, D) -> (T, N) in [0, 2]."""
     q = np.atleast_2d(query_z)
     return np.clip(1.0 - q @ route_z.T, 0.0, 2.0).astype(np.float32)
-
-
-def row_normalize(d: np.ndarray) -> np.ndarray:
-    """Each row of distances minus its median, divided by its robust spread.
-
-    Why: how close the best route frame is in ``1 - cos`` depends on the query frame
-    (a blurred or dark frame is far from everything, a bland one close to everything)
-    and on the condition change. Relative to the row's own distribution, a true match
-    stands out by a similar number of spreads whatever the frame, so one hidden cost
-    works across frames, routes and conditions. The spread is 1.4826 x the median
-    absolute deviation (= std for Gaussian rows), robust to the match itself.
-    """
-    d = np.atleast_2d(np.asarray(d, np.float32))
-    med = np.median(d, axis=1, keepdims=True)
-    mad = np.median(np.abs(d - med), axis=1, keepdims=True) * 1.4826
-    return ((d - med) / np.maximum(mad, _EPS)).astype(np.float32)
 
 
 def distance_matrix(

@@ -1,0 +1,80 @@
+"""The guidance benchmark's scoring (benchmarks/guidance_walks.py) on hand-made walks:
+a scorer that called every cue correct would make docs/guidance.md meaningless."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import guidance_walks as gw  # noqa: E402
+from intoer_app.match.result import MatchResult  # noqa: E402
+from intoer_app.nav.policy import PolicySettings, RouteFacts  # noqa: E402
+from intoer_app.route.model import Landmark  # noqa: E402
+
+N_ROUTE = 60
+
+
+def walk_result(heard: list[gw.Heard], off: range = range(30, 40)) -> gw.WalkResult:
+    """60 query frames on a 60-frame route (+-2 GT), truly off route during ``off``."""
+    q = np.arange(60)
+    lo, hi = np.clip(q - 2, 0, N_ROUTE - 1), np.clip(q + 2, 0, N_ROUTE - 1)
+    lo[list(off)], hi[list(off)] = -1, -1
+    pred = np.where(lo >= 0, q, -1)
+    w = gw.Walk("synthetic", Path("r"), Path("q"), Path("gt.csv"), (0, 60))
+    lms = [Landmark(20, "door", "door 1"), Landmark(50, "door", "door 2")]
+    r = gw.WalkResult(w, N_ROUTE, 60, lo, hi, pred, np.full(60, 0.9), ["on"] * 60,
+                      list(range(60)), heard, lms, 0.0)
+    r.scores = gw.score(r, PolicySettings())
+    return r
+
+
+def test_position_and_landmark_verdicts():
+    heard = [
+        gw.Heard(10, "progress", "A quarter of the way.", 11),      # within +-2: correct
+        gw.Heard(12, "where_am_i", "About 10 percent along.", 16),  # 4 off: wrong
+        gw.Heard(20, "landmark_reached", "Reached door 1.", 20),    # correct
+        gw.Heard(14, "landmark_reached", "Reached door 1.", 14),    # 6 early: wrong
+        gw.Heard(10, "landmark_ahead", "Door 1 ahead.", 10),        # 10 ahead <= horizon
+        gw.Heard(25, "landmark_ahead", "Door 1 ahead.", 25),        # behind: wrong
+        gw.Heard(12, "where_am_i", "Position uncertain.", None),    # no claim
+    ]
+    r = walk_result(heard)
+    assert [h.verdict for h in r.heard] == ["correct", "wrong", "correct", "wrong", "correct",
+                                            "wrong", "none"]
+    assert r.scores["position"] == (1, 2) and r.scores["landmark"] == (2, 4)
+
+
+def test_off_route_delays_and_false_alarms():
+    heard = [
+        gw.Heard(5, "off_route", "Off route.", None),        # truly on: false alarm
+        gw.Heard(33, "off_route", "Off route.", None),       # 3 frames after leaving at 30
+        gw.Heard(46, "back_on_route", "Back on route.", 46),  # 6 after rejoining at 40
+        gw.Heard(36, "where_am_i", "Off route.", None),      # correct answer
+    ]
+    r = walk_result(heard)
+    s = r.scores
+    assert s["false_off"] == 1 and s["off_cues"] == 2
+    assert s["off_delay"] == [3] and s["back_delay"] == [6]
+    assert [h.verdict for h in r.heard] == ["wrong", "correct", "correct", "correct"]
+    none = walk_result([]).scores
+    assert none["off_delay"] == [None] and none["back_delay"] == [None]
+    # never announced: the whole on-route stretch is unlocalized-free but silent
+    assert none["longest_silence_on"] == 30
+
+
+def test_replay_policy_matches_a_live_policy():
+    """Replaying recorded answers through the policy gives the cues the policy gives."""
+    facts = RouteFacts("r", N_ROUTE, (Landmark(20, "door", "door 1"),),
+                       tuple(float(i) for i in range(N_ROUTE)))
+    matches = [MatchResult(q, q if not 30 <= q < 40 else None, 0.9, timestamp=float(q))
+               for q in range(60)]
+    r = walk_result([])
+    r.matches, r.facts = matches, facts
+    out = gw.replay_policy(r, PolicySettings())
+    kinds = [h.kind for h in out.heard]
+    assert kinds[0] == "started" and "off_route" in kinds and "back_on_route" in kinds
+    assert out.scores["off_delay"][0] is not None and out.scores["off_delay"][0] <= 5
+    assert out.scores["false_off"] == 0
