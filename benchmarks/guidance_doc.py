@@ -123,14 +123,22 @@ landmarks): `docs/img/guidance_gp_detour_day.png`, `guidance_gp_detour_night.png
 
 ## Before this tuning
 
-The previous policy (`intoer_app/nav/policy.py` of commit 13fb2b2), replayed on the same
-matcher answers of the walks above (matcher of 20:55 that day, `FlowParams` window 20,
-switch cost 0.2): position claims correct 196/217 (90 %), landmark cues 71/77, "off route"
-within 5 frames 1/6 (slowest 20), "back on route" within 10 frames 5/8, **21 false "off
-route"**. With the matcher of an hour earlier (window 10, no switch cost) it was 78/104
-position claims and **55 false "off route"** (9 in `gp_full_day`, a walk that never leaves
-the route), and "Off route." at frame 8-9 of every night walk before any position fix; the
-new policy gave 82/96 and 10 false alarms on those answers.
+The previous policy (`intoer_app/nav/policy.py` of commit 13fb2b2), replayed through the
+same matcher answers (the policy is pure), with three matcher versions of that day:
+
+| matcher | policy | position claims correct | landmark cues correct | off route within 5 f (slowest) | back on route within 10 f | false off route |
+|---|---|---|---|---|---|---|
+| 20:30 (window 10, no switch cost) | previous | 78/104 (75 %) | 34/36 | 1/6 (23) | 3/8 | 55 |
+| 20:30 | this one | 82/96 (85 %) | 34/34 | 3/6 (11) | 2/8 | 10 |
+| 20:55 (window 20, switch cost 0.2) | previous | 196/217 (90 %) | 71/77 | 1/6 (20) | 5/8 | 21 |
+| 20:55 | this one | 173/186 (93 %) | 70/74 | 2/6 (35) | 5/8 | 3 |
+| 21:20 (paces, window 30) | previous | 203/224 (91 %) | 77/83 | 1/6 (23) | 2/8 | 13 |
+| 21:20 | this one | 194/214 (91 %) | 79/82 | 2/6 (34) | 1/8 | 2 |
+
+The previous policy also said "Off route." at frame 8-9 of every walk whose first frames
+the matcher rejected (all night walks with the 20:30 matcher), before any position fix,
+and flip-flopped: `gp_full_day` (a walk that never leaves the route) got 9 false "off
+route" with the 20:30 matcher.
 
 ## The "off route at 0.9 s, then flip-flop" report
 

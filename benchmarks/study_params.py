@@ -49,7 +49,7 @@ def main(argv=None) -> int:
     from intoer_app.embed.embedder import Embedder
     from intoer_app.match.online import resolve_hidden_cost
     from intoer_app.match.similarity import standardize
-    from intoer_app.evaluation.runner import route_statistics
+    from intoer_app.route.store import route_statistics
 
     emb = Embedder()
     data = {p: sc.app_pair(p, emb) for p in pairs}

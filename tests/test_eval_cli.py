@@ -35,17 +35,6 @@ def _eval(argv: list[str]) -> int:
     return args.func(args)
 
 
-def _matcher_available() -> bool:
-    try:
-        from intoer_app.match import make_matcher  # noqa: F401
-    except ImportError:
-        return False
-    return (Path(__file__).resolve().parents[1] / "models" / "manifest.json").is_file()
-
-
-needs_matcher = pytest.mark.skipif(not _matcher_available(), reason="make_matcher or models/ not built yet")
-
-
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory) -> Path:
     return tmp_path_factory.mktemp("descriptors")
@@ -67,7 +56,6 @@ def _check(res: dict, n_queries: int) -> None:
 
 
 @needs_data
-@needs_matcher
 def test_eval_online_corridor_json_plots_and_cache(tmp_path: Path, cache: Path, capsys):
     out, plots = tmp_path / "r.json", tmp_path / "plots"
     argv = ["--db", str(COR / "ref"), "--query", str(COR / "query"), "--gt", str(COR / "gt_query_ref.csv"),
@@ -93,7 +81,6 @@ def test_eval_online_corridor_json_plots_and_cache(tmp_path: Path, cache: Path, 
 
 
 @needs_data
-@needs_matcher
 def test_eval_online_gardens_point_route_change(tmp_path: Path, cache: Path):
     out = tmp_path / "gp.json"
     # seed 002 Fig. 18: the first third of the database removed

@@ -17,6 +17,7 @@ import numpy as np
 
 from intoer_app.evaluation.metrics import GroundTruth, evaluate
 from intoer_app.match.result import MatchResult
+from intoer_app.route.store import route_statistics
 
 DESCRIPTOR_MATCHERS = ("online", "offline", "single")
 MATCHERS = DESCRIPTOR_MATCHERS + ("seqslam",)
@@ -51,12 +52,6 @@ def kept_route_frames(n_db: int, db_valid: np.ndarray | None = None,
     if drop is not None:
         keep[max(drop[0], 0):max(drop[1], 0)] = False
     return np.flatnonzero(keep)
-
-
-def route_statistics(route_desc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The route's per-dimension mean/std, computed as ``finish_route`` stores them."""
-    feats = np.asarray(route_desc, np.float64)
-    return feats.mean(axis=0).astype(np.float32), feats.std(axis=0).astype(np.float32)
 
 
 def _collect(results: list[MatchResult], valid_idx: np.ndarray, n_q: int, elapsed: float,

@@ -143,6 +143,15 @@ class RouteWriter:
             self._db.close()
 
 
+def route_statistics(route_desc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-dimension mean/std of a route's decoded descriptors (seed 004 Eq. 5).
+
+    The one definition: route files store it, and evaluation computes it the same way.
+    """
+    feats = np.asarray(route_desc, np.float64)
+    return feats.mean(axis=0).astype(np.float32), feats.std(axis=0).astype(np.float32)
+
+
 def finish_route(path: Path, decode) -> None:
     """Compute and store the route's descriptor mean/std and mark it complete."""
     with _connect(path) as db:
@@ -150,9 +159,7 @@ def finish_route(path: Path, decode) -> None:
         codes = _codes(db, dim, path)
         if len(codes) < 2:
             raise RouteFileError(f"{path}: route has {len(codes)} frames; at least 2 are needed")
-        feats = decode(codes).astype(np.float64)
-        mean = feats.mean(axis=0).astype(np.float32)
-        std = feats.std(axis=0).astype(np.float32)
+        mean, std = route_statistics(decode(codes))
         db.executemany("INSERT OR REPLACE INTO stats VALUES (?, ?)",
                        [("mean", mean.tobytes()), ("std", std.tobytes())])
         db.execute("INSERT OR REPLACE INTO meta VALUES ('complete', '1')")
