@@ -39,6 +39,9 @@ PAIRS = {
     "off_nr": (f"{GP}/day_left", f"{GP}/night_right", f"{GP}/gt_offroute_db_first100.csv", 100, "P>=0.97@R>=0.80"),
     "corridor": (f"{COR}/ref", f"{COR}/query", f"{COR}/gt_query_ref.csv", None, "F1>=0.95"),
     "nordland": (f"{NL}/summer", f"{NL}/winter", f"{NL}/gt_winter_summer.csv", None, "F1>=0.90"),
+    # seed 002 Fig. 18: the first third of the database removed (a tuple = db frames kept)
+    "nordland_drop_third": (f"{NL}/summer", f"{NL}/winter", f"{NL}/gt_winter_summer.csv", (596, None),
+                            "P>=0.97@R>=0.80"),
 }
 
 
@@ -59,7 +62,8 @@ def decoded(embedder: Embedder, folder: str) -> tuple[np.ndarray, np.ndarray]:
 def run_pair(embedder: Embedder, name: str, kind: str, params: FlowParams) -> dict:
     db, q, gt_file, keep, target = PAIRS[name]
     route, rvalid = decoded(embedder, db)
-    route, rvalid = route[: keep or None], rvalid[: keep or None]
+    kept = slice(*keep) if isinstance(keep, tuple) else slice(0, keep)
+    route, rvalid = route[kept], rvalid[kept]
     query, qvalid = decoded(embedder, q)
     mean, std = route_stats(route[rvalid])
     route = np.where(rvalid[:, None], route, mean)  # a skipped route frame: standardizes to 0, never matches
@@ -78,6 +82,8 @@ def run_pair(embedder: Embedder, name: str, kind: str, params: FlowParams) -> di
     conf[idx] = [r.confidence for r in res]
     best[idx] = [r.best_index for r in res]
     gt = load_gt(DATA / gt_file)
+    if isinstance(keep, tuple):
+        gt = gt.drop_db(0, keep[0])
     m = evaluate(pred, gt, scores=conf, best_index=best)
     curve = pr_curve(pred, gt, conf)
     ok = curve["recall"] >= 0.80
