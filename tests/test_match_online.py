@@ -107,3 +107,21 @@ def test_online_tracks_walks_slower_or_faster_than_the_recording(pace):
     res = make_matcher("online", route, m, s).run(query)
     pred = np.array([-1 if r.route_index is None else r.route_index for r in res])
     assert np.mean(np.abs(pred - truth) <= 2) > 0.9
+
+
+def test_reset_forgets_the_window_so_position_is_found_from_new_frames_only():
+    """After a camera gap the window restarts: the answer for the first new frame must not
+    lean on frames seen before the gap (the core calls reset on "camera back")."""
+    route, query, _ = synthetic_walk()
+    m, s = route_stats(route)
+    a = make_matcher("online", route, m, s, FlowParams())
+    for x in query[:30]:
+        a.push(x)
+    a.reset()
+    after = [a.push(x) for x in query[60:70]]
+    b = make_matcher("online", route, m, s, FlowParams())
+    for x in query[:30]:
+        b._std.push(x)  # same running statistics, empty window
+    fresh = [b.push(x) for x in query[60:70]]
+    assert [r.route_index for r in after] == [r.route_index for r in fresh]
+    assert [r.confidence for r in after] == [r.confidence for r in fresh]

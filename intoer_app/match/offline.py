@@ -11,20 +11,20 @@ from __future__ import annotations
 
 import numpy as np
 
-from intoer_app.match.base import check_query, check_route
-from intoer_app.match.online import confidence_from_dp, resolve_hidden_cost, solve_window
+from intoer_app.match.base import check_query
+from intoer_app.match.online import confidence_from_dp, prepare_flow_route, solve_window
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
-from intoer_app.match.similarity import RunningStandardizer, cosine_distance, standardize
+from intoer_app.match.similarity import RunningStandardizer, cosine_distance
 
 
 class OfflineFlowMatcher:
+    """The paper's offline matching (evaluation only; see the module doc)."""
+
     def __init__(self, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
                  params: FlowParams | None = None):
         self.params = params or FlowParams()
-        r = check_route(route_desc, route_mean, route_std)
-        self.route_z = standardize(r, route_mean, route_std)
-        self.c = resolve_hidden_cost(self.params, self.route_z)
+        self.route_z, self.c = prepare_flow_route(route_desc, route_mean, route_std, self.params)
         self._mean, self._stdv = route_mean, route_std
         self._std = RunningStandardizer(route_mean, route_std, self.params.prior_frames)
         self._z: list[np.ndarray] = []

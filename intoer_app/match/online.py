@@ -40,6 +40,14 @@ def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray) -> float:
     return auto_hidden_cost(route_z) if params.c == "auto" else float(params.c)
 
 
+def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
+                       params: FlowParams) -> tuple[np.ndarray, float]:
+    """What every flow matcher starts from: the standardized route and its hidden cost."""
+    r = check_route(route_desc, route_mean, route_std)
+    route_z = standardize(r, route_mean, route_std)
+    return route_z, resolve_hidden_cost(params, route_z)
+
+
 def confidence_from_dp(dp: DPResult, column: int, matched: bool, k_plus_1: int, scale: int) -> float:
     """See the module doc; ``dp`` is the window's DP, the answer is (column, matched)."""
     bm, bh = dp.best_m[-1].astype(np.float64), dp.best_h[-1].astype(np.float64)
@@ -75,12 +83,15 @@ class OnlineFlowMatcher:
     def __init__(self, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
                  params: FlowParams | None = None):
         self.params = params or FlowParams()
-        r = check_route(route_desc, route_mean, route_std)
-        self.route_z = standardize(r, route_mean, route_std)
-        self.c = resolve_hidden_cost(self.params, self.route_z)
+        self.route_z, self.c = prepare_flow_route(route_desc, route_mean, route_std, self.params)
         self._std = RunningStandardizer(route_mean, route_std, self.params.prior_frames)
         self._rows: deque[np.ndarray] = deque(maxlen=self.params.window)
         self._t = 0
+
+    def reset(self) -> None:
+        """Forget the window (after a camera gap): the position is found again from new
+        frames only. The query's running statistics are the walk's and are kept."""
+        self._rows.clear()
 
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
         p = self.params
