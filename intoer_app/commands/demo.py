@@ -67,9 +67,7 @@ def _prepare_inputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None, 
     db_dir, q_dir = walk.write_folders(frames_dir)
     gt = out / "ground_truth.csv"
     walk.write_gt_csv(gt)
-    lm = out / "landmarks.txt"
-    lm.write_text("frame_index,kind,label\n" + "".join(
-        f"{i},{kind},{label}\n" for i, kind, label in walk.landmarks), encoding="utf-8")
+    lm = walk.write_landmarks_csv(out / "landmarks.txt")
     return db_dir, q_dir, gt, lm, args.fps or walk.fps, f"synthetic(seed={args.seed})"
 
 

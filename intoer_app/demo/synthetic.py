@@ -93,24 +93,12 @@ class SyntheticWalk:
 
     def write_gt_csv(self, path: str | Path) -> Path:
         """``query_index,db_index_lo,db_index_hi`` rows, as in shared/datasets."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("w", newline="") as f:
-            w = csv.writer(f, lineterminator="\n")
-            w.writerow(["query_index", "db_index_lo", "db_index_hi"])
-            for q, (lo, hi) in enumerate(self.gt):
-                w.writerow([q, lo, hi])
-        return path
+        return _write_csv(path, ["query_index", "db_index_lo", "db_index_hi"],
+                          ([q, lo, hi] for q, (lo, hi) in enumerate(self.gt)))
 
     def write_landmarks_csv(self, path: str | Path) -> Path:
         """``frame_index,kind,label`` rows for the route's landmarks."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        with path.open("w", newline="") as f:
-            w = csv.writer(f, lineterminator="\n")
-            w.writerow(["frame_index", "kind", "label"])
-            w.writerows(self.landmarks)
-        return path
+        return _write_csv(path, ["frame_index", "kind", "label"], self.landmarks)
 
     def write_folders(self, out_dir: str | Path, ext: str = ".png") -> tuple[Path, Path]:
         """Write the traverses as ``out_dir/route/`` and ``out_dir/query/`` image folders
@@ -285,3 +273,13 @@ class _Sensor:
         """Late-afternoon camera: darker, gamma, warm cast, more noise; motion blur when fast."""
         out = self.plain(cv2.LUT(img, self.lut), sigma)
         return cv2.blur(out, (5, 1)) if blur else out
+
+
+def _write_csv(path: str | Path, header: list[str], rows) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(header)
+        w.writerows(rows)
+    return path
