@@ -88,3 +88,16 @@ def test_bad_config_key(tmp_path):
     cfg.write_text("[match]\nwindoww = 3\n")
     proc = intoer("config", "check", str(cfg))
     _one_line_error(proc, "windoww")
+
+
+def test_unplugged_camera_is_said_aloud_and_exits(tmp_path):
+    """The wearer cannot read the log: a camera that cannot be opened is spoken."""
+    db = _images(tmp_path / "db", n=12)
+    route = tmp_path / "r.sqlite"
+    assert intoer("record", "--camera", f"folder:{db}", "--out", str(route)).returncode == 0
+    out = tmp_path / "audio"
+    proc = intoer("navigate", "--route", str(route), "--camera", f"webcam:{tmp_path / 'no_such_device'}",
+                  "--audio", "wav", "--wav-out", str(out))
+    _one_line_error(proc, "no_such_device")
+    timeline = (out / "timeline.csv").read_text()
+    assert "camera_lost" in timeline and "Camera not found" in timeline

@@ -13,8 +13,10 @@ from intoer_app.commands.live import add_live_flags, run_live, wants_realtime
 from intoer_app.commands.common import (add_camera_flags, add_config_flag, add_match_flags,
                                         add_model_flag, camera_options, match_params,
                                         policy_settings, settings_table)
+from intoer_app.errors import CaptureError
 from intoer_app.nav.assemble import build_pipeline
 from intoer_app.nav.walk import WalkLog, run_walk
+from intoer_app.speak.cue import Cue, CueKind, Priority
 from intoer_app.commands.audio import add_audio_flags, open_audio
 
 log = logging.getLogger(__name__)
@@ -47,8 +49,14 @@ def run(args: argparse.Namespace) -> int:
                     "policy": dataclasses.asdict(policy),
                     "model_dir": str(args.model_dir) if args.model_dir else None}
         with open_audio(args, table) as audio:
-            summary = run_live(args, table, camera, pipe, audio.say, kind="navigate",
-                               route_file=args.route, settings=settings)
+            try:
+                summary = run_live(args, table, camera, pipe, audio.say, kind="navigate",
+                                   route_file=args.route, settings=settings)
+            except CaptureError:
+                # The wearer cannot read the log: say why navigation did not start.
+                audio.say(Cue(CueKind.CAMERA_LOST, "Camera not found. Check the cable.",
+                              Priority.URGENT, earcon="camera_lost"))
+                raise
         print(json.dumps(summary))
         return 0
     with open_audio(args, table) as audio:
