@@ -41,9 +41,8 @@ class OakCamera(LiveCamera):
     def __init__(self, device_id: str | None = None, *, width: int = 640, height: int = 480,
                  fps: float = 10.0, depth: bool = False, read_timeout_s: float = 3.0,
                  backoff: Backoff | None = None, on_event=None, dai_module: Any = None) -> None:
-        super().__init__(backoff=backoff, on_event=on_event)
+        super().__init__(backoff=backoff, on_event=on_event, width=width, height=height, fps=fps)
         self.device_id = device_id or None
-        self.width, self.height, self.fps = width, height, fps
         self.want_depth = depth
         self.read_timeout_s = read_timeout_s
         self.name = f"oak:{self.device_id}" if self.device_id else "oak"

@@ -34,9 +34,8 @@ class RealSenseCamera(LiveCamera):
     def __init__(self, serial: str | None = None, *, width: int = 640, height: int = 480,
                  fps: float = 10.0, depth: bool = False, read_timeout_s: float = 3.0,
                  backoff: Backoff | None = None, on_event=None, rs_module: Any = None) -> None:
-        super().__init__(backoff=backoff, on_event=on_event)
+        super().__init__(backoff=backoff, on_event=on_event, width=width, height=height, fps=fps)
         self.serial = serial or None
-        self.width, self.height, self.fps = width, height, fps
         self.want_depth = depth
         self.read_timeout_s = read_timeout_s
         self.name = f"realsense:{self.serial}" if self.serial else "realsense"

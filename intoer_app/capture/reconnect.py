@@ -70,7 +70,9 @@ class LiveCamera:
 
     def __init__(self, backoff: Backoff | None = None,
                  on_event: Callable[[CameraEvent], None] | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, *, width: int = 640,
+                 height: int = 480, fps: float = 10.0) -> None:
+        self.width, self.height, self.fps = width, height, fps
         self.backoff = backoff or Backoff()
         self.on_event = on_event
         self.events: queue.Queue[CameraEvent] = queue.Queue()

@@ -33,9 +33,8 @@ class WebcamCamera(LiveCamera):
     def __init__(self, source: int | str = 0, *, width: int = 640, height: int = 480,
                  fps: float = 10.0, backoff: Backoff | None = None, on_event=None,
                  max_failed_reads: int = 5) -> None:
-        super().__init__(backoff=backoff, on_event=on_event)
+        super().__init__(backoff=backoff, on_event=on_event, width=width, height=height, fps=fps)
         self.source = parse_webcam_source(source)
-        self.width, self.height, self.fps = width, height, fps
         self.is_file = isinstance(self.source, str) and Path(self.source).is_file()
         self.name = f"webcam:{self.source}"
         self.max_failed_reads = max_failed_reads
