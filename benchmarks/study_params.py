@@ -23,7 +23,7 @@ from intoer_app.match.params import FlowParams  # noqa: E402
 PAIRS = ("gp_right_vs_left", "gp_night_vs_day", "gp_night_vs_left", "corridor", "nordland_300")
 CS = ("auto", 0.7, 0.8, 0.85, 0.9, 0.95, 1.0)
 KS = (2, 3, 4, 6)
-WS = (5, 10, 20)
+WS = (5, 10, 20, 30)
 
 
 def table(title: str, rows: dict, pairs, key: str = "f1") -> str:
@@ -71,7 +71,7 @@ def main(argv=None) -> int:
         res["c"][str(c)] = {p: sc.run_app("online", data[p], base.with_(c=c)) for p in pairs}
         print(f"c={c}: " + " ".join(f"{sc.fmt(res['c'][str(c)][p]['f1'], 2)}" for p in pairs), file=sys.stderr, flush=True)
     for k in KS:
-        res["k_plus_1"][str(k)] = {p: sc.run_app("online", data[p], base.with_(k_plus_1=k)) for p in pairs}
+        res["k_plus_1"][str(k)] = {p: sc.run_app("online", data[p], base.with_(k_plus_1=k, paces=tuple(v for v in base.paces if v <= k - 1))) for p in pairs}
         print(f"k+1={k}: " + " ".join(f"{sc.fmt(res['k_plus_1'][str(k)][p]['f1'], 2)}" for p in pairs), file=sys.stderr, flush=True)
     for w in WS:
         res["window"][str(w)] = {p: sc.run_app("online", data[p], base.with_(window=w)) for p in pairs}
