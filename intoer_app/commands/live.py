@@ -39,6 +39,20 @@ def wants_realtime(args: argparse.Namespace, camera) -> bool:
     return bool(live or args.realtime or args.session_out or args.buttons or args.gnss)
 
 
+def open_gnss(port: str | None, table: dict, source: str) -> GnssReader | None:
+    """A started GNSS reader for ``--gnss`` or ``[gnss] port``, or None when there is none."""
+    gs = build(GnssSettings, "gnss", table, {"port": port}, source=source)
+    return GnssReader(gs.port, gs.baudrate, max_age_s=gs.max_age_s).start() if gs.port else None
+
+
+def open_button_source(spec: str | None, table: dict, source: str):
+    """(started button source or None when ``none``, the ``[buttons]`` settings)."""
+    bs = build(ButtonSettings, "buttons", table, {"source": spec}, source=source)
+    if bs.source == "none":
+        return None, bs
+    return open_buttons(bs.source, long_s=bs.long_s, double_s=bs.double_s).start(), bs
+
+
 def run_live(args: argparse.Namespace, table: dict, camera, pipe, say, *, kind: str,
              route_file: Path | None, settings: dict) -> dict:
     """Run the real-time loop with whatever live inputs were asked for; returns stats."""
@@ -46,13 +60,10 @@ def run_live(args: argparse.Namespace, table: dict, camera, pipe, say, *, kind: 
 
     src = str(getattr(args, "config", None) or "settings")
     rt = build(RealtimeSettings, "realtime", table, {"max_fps": args.max_fps}, source=src)
-    gs = build(GnssSettings, "gnss", table, {"port": args.gnss}, source=src)
-    bs = build(ButtonSettings, "buttons", table, {"source": args.buttons}, source=src)
-    reader = GnssReader(gs.port, gs.baudrate, max_age_s=gs.max_age_s).start() if gs.port else None
+    reader = open_gnss(args.gnss, table, src)
     if reader is not None:
         camera = GnssCamera(camera, reader)
-    buttons = open_buttons(bs.source, long_s=bs.long_s, double_s=bs.double_s).start() \
-        if bs.source != "none" else None
+    buttons, _ = open_button_source(args.buttons, table, src)
     session = None
     if args.session_out:
         session = SessionWriter(args.session_out, kind=kind, camera=camera.name,

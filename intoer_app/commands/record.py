@@ -53,13 +53,12 @@ def run(args: argparse.Namespace) -> int:
 
 def _live_inputs(args, table, camera, embedder, stack: contextlib.ExitStack):
     """GNSS, landmark button and session writer, each only when asked for."""
-    from intoer_app.config import build
+    from intoer_app.commands.live import open_button_source, open_gnss
     src = str(args.config or "settings")
     source, hooks, marked = camera, [], None
-    if args.gnss:
-        from intoer_app.gnss.reader import GnssCamera, GnssReader, GnssSettings
-        gs = build(GnssSettings, "gnss", table, {"port": args.gnss}, source=src)
-        reader = GnssReader(gs.port, gs.baudrate, max_age_s=gs.max_age_s).start()
+    reader = open_gnss(args.gnss, table, src) if args.gnss else None
+    if reader is not None:
+        from intoer_app.gnss.reader import GnssCamera
         stack.callback(reader.close)
         source = GnssCamera(camera, reader)
     session = None
@@ -70,14 +69,12 @@ def _live_inputs(args, table, camera, embedder, stack: contextlib.ExitStack):
                                 settings={})
         stack.callback(session.close)
         hooks.append(lambda frame, idx: session.write_frame(frame))
-    if args.buttons:
+    buttons, bs = open_button_source(args.buttons, table, src) if args.buttons else (None, None)
+    if buttons is not None:
         from intoer_app.commands.audio import audio_settings
         from intoer_app.inputs.buttons import LandmarkMarker
         from intoer_app.inputs.recording import RecordingButtons
-        from intoer_app.inputs.sources import ButtonSettings, open_buttons
         from intoer_app.speak.engine import open_engine
-        bs = build(ButtonSettings, "buttons", table, {"source": args.buttons}, source=src)
-        buttons = open_buttons(bs.source, long_s=bs.long_s, double_s=bs.double_s).start()
         stack.callback(buttons.close)
         engine = open_engine(audio_settings(table, src), fallback_dir=args.out.parent)
         stack.callback(engine.close)
