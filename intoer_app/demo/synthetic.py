@@ -13,7 +13,6 @@ Everything is a pure function of the seed: the same seed gives identical bytes.
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -276,10 +275,9 @@ class _Sensor:
 
 
 def _write_csv(path: str | Path, header: list[str], rows) -> Path:
+    from intoer_app.capture.session import write_csv
+
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as f:
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow(header)
-        w.writerows(rows)
+    write_csv(path, header, rows)
     return path
