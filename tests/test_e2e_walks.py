@@ -38,7 +38,36 @@ def test_gardens_point_day_right_on_day_left_route(tmp_path, embedder):
     m = evaluate(walk.predicted_indices(), load_gt(gp / "gt_aligned_pm2.csv"))
     print(f"Gardens Point day_right vs day_left online: P={m['precision']:.3f} "
           f"R={m['recall']:.3f} F1={m['f1']:.3f}")
-    assert m["f1"] >= 0.85
+    assert m["f1"] >= 0.95  # 0.997 with the shipped matcher (docs/accuracy.md)
+
+
+def test_gardens_point_walk_that_leaves_and_rejoins_the_route(tmp_path, embedder):
+    """The guidance protocol (a): day_left without frames 80..119 is the route, day_right
+    walks all of it. The route file keeps the recording's times, so the matcher knows
+    40 s of the route are missing; the user hears "off route" within 5 frames of
+    leaving, "back on route" within 10 of rejoining, and no other state change (a calm
+    "Still off route." reminder after 30 s aside)."""
+    gp = dataset("gardens_point_walking")
+    route = tmp_path / "gp_cut.sqlite"
+    cut = ImageFolderCamera(gp / "day_left", fps=1.0)
+    record_route((f for f in frames(cut) if not 80 <= f.seq < 120), embedder, route)
+    pipe = build_pipeline(route, embedder=embedder)
+    heard: list[tuple[int, CueKind, str]] = []
+    step = {"q": -1}
+
+    def feed():
+        for f in frames(ImageFolderCamera(gp / "day_right", fps=1.0)):
+            step["q"] = f.seq
+            yield f
+
+    run_walk(feed(), pipe.core, say=lambda cue: heard.append((step["q"], cue.kind, cue.text)))
+    state = [(q, k) for q, k, text in heard
+             if k in (CueKind.OFF_ROUTE, CueKind.BACK_ON_ROUTE) and text != "Still off route."]
+    print(state)
+    # truly off from query 82 (route frame 79 +- 2), truly back at 118 (route frame 120)
+    assert [k for _, k in state] == [CueKind.OFF_ROUTE, CueKind.BACK_ON_ROUTE]
+    assert 82 <= state[0][0] <= 82 + 5
+    assert 118 <= state[1][0] <= 118 + 10
 
 
 def test_demo_walk_end_to_end(tmp_path):

@@ -271,12 +271,14 @@ def test_route_facts_from_gnss_route_and_bad_input():
         PolicySettings(verbosity="chatty")
 
 
-@pytest.mark.parametrize("n_bad, conf, flips", [(5, 0.0, False), (6, 0.0, True),
+@pytest.mark.parametrize("n_bad, conf, flips", [(4, 0.0, False), (5, 0.0, True),
                                                 (12, 0.3, False)])
 def test_off_route_threshold_is_a_sustained_run(n_bad, conf, flips):
-    """Real matchers reject up to 5 frames in a row while truly on route (Gardens Point,
-    docs/guidance.md), and often answer the right place with low confidence: a
-    low-confidence match consistent with the track is neutral, never evidence of leaving."""
+    """Real matchers reject a few frames in a row while truly on route (docs/guidance.md:
+    "longest run of rejections while truly on route"), and often answer the right place
+    with low confidence: a low-confidence match consistent with the track is neutral,
+    never evidence of leaving. "Off route" takes ``off_route_frames`` = 5 rejections."""
+    assert PolicySettings().off_route_frames == 5
     stream = clean_walk()
     for q in range(40, 40 + n_bad):
         stream[q] = off(q) if conf == 0.0 else on(q, q, conf=conf)
@@ -343,3 +345,63 @@ def test_gap_in_support_then_resume_is_not_off_route():
     assert CueKind.OFF_ROUTE not in kinds and CueKind.BACK_ON_ROUTE not in kinds
     assert ("Reached crossing." in [t for _, _, t in cues])
     assert abs(p.position - 69) <= 1
+
+
+def _rejoin_stream(recent_on_rejoin: bool, conf: float = 0.9, pace: int = 1):
+    """Walk 0..40 on route, 15 frames rejected, then rejoin at route frame 45 (pace
+    route frames per query frame). With ``recent_on_rejoin`` each rejoining answer
+    carries the window solution for the last 10 frames, as the online flow matcher
+    reports it (``MatchResult.recent``): seen from the rejoining, the four rejected
+    frames before it were on the route already."""
+    stream = [on(q, q) for q in range(41)] + [off(q) for q in range(41, 56)]
+
+    def at(q: int) -> int | None:
+        return 45 + pace * (q - 56) if q >= 52 else None
+
+    for q in range(56, 75):
+        recent = tuple(at(q - b) for b in range(9, -1, -1)) if recent_on_rejoin else ()
+        stream.append(MatchResult(q, at(q), conf, 0.5, at(q), timestamp=q * DT, recent=recent))
+    return stream
+
+
+def _first(cues, kind):
+    return next((q for q, k, _ in cues if k is kind), None)
+
+
+def test_window_solution_rejoins_sooner_only_when_confident():
+    """The matcher's path revises the frames before a rejoining at once: the policy
+    counts them towards "back on route" (here on the first rejoining frame, 4 frames
+    sooner), but only when the
+    newest answer has ``path_min_confidence``."""
+    plain = _first(run(CuePolicy(facts()), _rejoin_stream(False)), CueKind.BACK_ON_ROUTE)
+    with_path = _first(run(CuePolicy(facts()), _rejoin_stream(True)), CueKind.BACK_ON_ROUTE)
+    assert plain == 56 + PolicySettings().back_on_frames - 1
+    assert with_path == 56
+    weak = _first(run(CuePolicy(facts()), _rejoin_stream(True, conf=0.6)), CueKind.BACK_ON_ROUTE)
+    assert weak == plain
+    off_setting = CuePolicy(facts(), PolicySettings(path_evidence=False))
+    assert _first(run(off_setting, _rejoin_stream(True)), CueKind.BACK_ON_ROUTE) == plain
+
+
+def test_rejoining_needs_forward_motion():
+    """A confident run stuck on one route frame after leaving the route is what a
+    sequence matcher does on a look-alike stretch (Nordland); whoever rejoins has just
+    walked onto the route, so "back on route" waits for the run to move."""
+    stuck = _rejoin_stream(False, pace=0)
+    cues = run(CuePolicy(facts()), stuck)
+    assert _first(cues, CueKind.BACK_ON_ROUTE) is None
+    assert _first(run(CuePolicy(facts(), PolicySettings(min_rejoin_pace=0.0)), stuck),
+                  CueKind.BACK_ON_ROUTE) is not None
+
+
+def test_where_am_i_while_the_route_reappears_is_uncertain():
+    """Off route, but confident route matches are arriving: "Off route." may already
+    be old news, so the answer claims nothing until "back on route" is said."""
+    p = CuePolicy(facts())
+    stream = _rejoin_stream(False)
+    run(p, stream[:58])  # off route, then two rejoining matches
+    assert p.state == "off"
+    assert [c.text for c in p.where_am_i(58 * DT)] == ["Position uncertain."]
+    p2 = CuePolicy(facts())
+    run(p2, stream[:56])
+    assert p2.where_am_i(56 * DT)[0].text.startswith("Off route.")

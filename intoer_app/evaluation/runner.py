@@ -82,7 +82,8 @@ def run_descriptors(kind: str, db_desc: np.ndarray, query_desc: np.ndarray, para
     kept = kept_route_frames(db_desc.shape[0], db_valid, drop)
     route = np.ascontiguousarray(db_desc[kept], dtype=np.float32)
     mean, std = route_statistics(route)
-    matcher = make_matcher(kind, route, mean, std, params)
+    # the route's recording times, as a route file recorded at FPS would hold them
+    matcher = make_matcher(kind, route, mean, std, params, route_times=kept / FPS)
     n_q = query_desc.shape[0]
     qv = np.ones(n_q, bool) if query_valid is None else np.asarray(query_valid, bool)
     valid_idx = np.flatnonzero(qv)

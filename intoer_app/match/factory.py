@@ -15,10 +15,14 @@ KINDS = {"online": OnlineFlowMatcher, "offline": OfflineFlowMatcher, "single": S
 
 
 def make_matcher(kind: str, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
-                 params: FlowParams | None = None) -> Matcher:
+                 params: FlowParams | None = None, route_times: np.ndarray | None = None) -> Matcher:
     """``kind``: online (live walks), offline (whole recorded walk, the paper), single
-    (nearest neighbour + ratio test, the paper's baseline)."""
+    (nearest neighbour + ratio test, the paper's baseline). ``route_times``: the route
+    frames' recording timestamps, for the flow matchers' time axis (``FlowParams.fill_gaps``)."""
     if kind not in KINDS:
         raise ConfigError(f"matcher: unknown kind {kind!r}, choose one of {', '.join(KINDS)}")
-    return KINDS[kind](route_desc, np.asarray(route_mean, np.float32), np.asarray(route_std, np.float32),
-                       params or FlowParams())
+    args = (route_desc, np.asarray(route_mean, np.float32), np.asarray(route_std, np.float32),
+            params or FlowParams())
+    if kind == "single":
+        return SingleFrameMatcher(*args)
+    return KINDS[kind](*args, route_times=route_times)

@@ -111,13 +111,16 @@ def solve_ortools(
     scale: int = 1000,
     step_cost: np.ndarray | None = None,
     switch_cost: float = 0.0,
+    start: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> FlowPath:
     """Build the graph (vectorized) and solve it with OR-Tools; see the module doc.
 
     Two optional edge costs (distance units; both zero = the paper's graph):
     ``step_cost[s]`` is added to matching->matching edges that advance s route frames (a
     motion prior for a stretch matched to the route); ``switch_cost`` to matching->hidden
-    and hidden->matching edges (leaving or rejoining the route needs evidence)."""
+    and hidden->matching edges (leaving or rejoining the route needs evidence).
+    ``start``: integer (n,) extra costs on the source edges into the first row's
+    matching and hidden nodes (where a slid window starts; ``solve_dp_paces``)."""
     mi, hi = integer_costs(match_cost, hidden_cost, scale)
     sc = _step_costs(step_cost, k_plus_1, scale)
     sw = int(round(switch_cost * scale))
@@ -139,9 +142,11 @@ def solve_ortools(
             caps.append(np.full(tl.size, cap, np.int64))
             costs.append(cost)
 
-    add(np.zeros(n, np.int64), hid[0], 1, hc[0])
+    st_m, st_h = (np.zeros(n, np.int64),) * 2 if start is None else \
+        (np.asarray(start[0], np.int64), np.asarray(start[1], np.int64))
+    add(np.zeros(n, np.int64), hid[0], 1, hc[0] + st_h)
     k0 = np.flatnonzero(keep[0])
-    add(np.zeros(k0.size, np.int64), mid[0, k0], 1, mc[0, k0])
+    add(np.zeros(k0.size, np.int64), mid[0, k0], 1, mc[0, k0] + st_m[k0])
     for s in range(min(k_plus_1, n)):
         a, b = slice(0, n - s), slice(s, n)  # column j -> j + s
         src_h, dst_h = hid[:-1, a], hid[1:, b]
@@ -183,6 +188,7 @@ def solve_ortools(
     if f == 1:
         both = matched[:-1] & matched[1:]
         total += int(sc[np.diff(columns)][both].sum()) + sw * int((matched[:-1] != matched[1:]).sum())
+        total += int(st_m[columns[0]] if matched[0] else st_h[columns[0]])
     else:
         total = int(solver.optimal_cost() + f * int(shift.sum()))
     return FlowPath(columns=columns.astype(np.int64), matched=matched, cost=total)
@@ -196,6 +202,9 @@ class DPResult:
     best_m: np.ndarray
     best_h: np.ndarray
     path: FlowPath
+    # per pace hypothesis, the cheapest cost of arriving at each node of the second row
+    # (before that node's own cost): what the next, slid window starts from
+    arrival: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def _left_window_min(b: np.ndarray, sc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -274,9 +283,15 @@ def _shift_min(b: np.ndarray, sc: np.ndarray, big: int) -> tuple[np.ndarray, np.
 def solve_dp_paces(
     match_cost: np.ndarray, hidden_cost: float | np.ndarray, k_plus_1: int, scale: int,
     step_costs: list[np.ndarray], switch_cost: float = 0.0, offsets: list[int] | None = None,
+    start: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> DPResult:
     """``best_over_paces`` of ``solve_dp`` for every step-cost hypothesis, computed in one
-    vectorized pass (same integer arithmetic, same tie rules; tests check equality)."""
+    vectorized pass (same integer arithmetic, same tie rules; tests check equality).
+
+    ``start``: integer (P, n) costs of arriving at the first row's matching and hidden
+    nodes, per hypothesis (a window that slid on starts where the previous one said the
+    walk was; they replace ``offsets``, which they already hold). None: the paper's free
+    start, every first-row node reachable at no cost."""
     mi, hi = integer_costs(match_cost, hidden_cost, scale)
     t, n = mi.shape
     if t == 0 or n == 0:
@@ -292,7 +307,12 @@ def solve_dp_paces(
     bh = np.empty((t, npace, n), np.int64)
     col_m, col_h = np.empty((t, npace, n), np.int64), np.empty((t, npace, n), np.int64)
     was_m_m, was_m_h = np.empty((t, npace, n), bool), np.empty((t, npace, n), bool)
-    bm[0], bh[0] = mi_eff[0][None] + off, hi[0][None] + off
+    if start is None:
+        bm[0], bh[0] = mi_eff[0][None] + off, hi[0][None] + off
+    else:
+        bm[0] = np.minimum(mi_eff[0][None] + start[0], big)
+        bh[0] = np.minimum(hi[0][None] + start[1], big)
+    arrival = None
     for i in range(1, t):
         pm, ph = bm[i - 1], bh[i - 1]
         mm, amm = _shift_min(pm, sc, big)
@@ -302,16 +322,21 @@ def solve_dp_paces(
         fm = mm <= hm
         bm[i] = np.minimum(mi_eff[i][None] + np.where(fm, mm, hm), big)
         col_m[i], was_m_m[i] = np.where(fm, amm, ahm), fm
+        arr_m = np.where(fm, mm, hm)
         fm = mh < hh
         bh[i] = np.minimum(hi[i][None] + np.where(fm, mh, hh), big)
         col_h[i], was_m_h[i] = np.where(fm, amh, ahh), fm
+        if i == 1:
+            arrival = (np.minimum(arr_m, big), np.minimum(np.where(fm, mh, hh), big))
     # winner: the hypothesis with the cheapest path (first on ties), as best_over_paces
     lm, lh = bm[-1].min(axis=1), bh[-1].min(axis=1)
     pbest = int(np.argmin(np.minimum(lm, lh)))
     jm, jh = int(np.argmin(bm[-1, pbest])), int(np.argmin(bh[-1, pbest]))
     state = bool(bm[-1, pbest, jm] < bh[-1, pbest, jh])
     j = jm if state else jh
-    cost = int((bm[-1, pbest, jm] if state else bh[-1, pbest, jh]) - off[pbest, 0])
+    cost = int(bm[-1, pbest, jm] if state else bh[-1, pbest, jh])
+    if start is None:
+        cost -= int(off[pbest, 0])
     cols, matched = np.empty(t, np.int64), np.empty(t, bool)
     for i in range(t - 1, -1, -1):
         cols[i], matched[i] = j, state
@@ -320,4 +345,4 @@ def solve_dp_paces(
                 j, state = int(col_m[i, pbest, j]), bool(was_m_m[i, pbest, j])
             else:
                 j, state = int(col_h[i, pbest, j]), bool(was_m_h[i, pbest, j])
-    return DPResult(bm.min(axis=1), bh.min(axis=1), FlowPath(cols, matched, cost))
+    return DPResult(bm.min(axis=1), bh.min(axis=1), FlowPath(cols, matched, cost), arrival)

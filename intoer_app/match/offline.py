@@ -15,6 +15,7 @@ from intoer_app.match.base import check_query
 from intoer_app.match.online import confidence_from_dp, prepare_flow_route, solve_window
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
+from intoer_app.match.route_axis import RouteAxis
 from intoer_app.match.similarity import RunningStandardizer, cosine_distance
 
 
@@ -22,35 +23,44 @@ class OfflineFlowMatcher:
     """The paper's offline matching (evaluation only; see the module doc)."""
 
     def __init__(self, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
-                 params: FlowParams | None = None):
+                 params: FlowParams | None = None, route_times: np.ndarray | None = None):
         self.params = params or FlowParams()
         self.route_z, self.c = prepare_flow_route(route_desc, route_mean, route_std, self.params)
+        self.axis = RouteAxis(len(self.route_z), route_times if self.params.fill_gaps else None)
         self._mean, self._stdv = route_mean, route_std
         self._std = RunningStandardizer(route_mean, route_std, self.params.prior_frames)
         self._z: list[np.ndarray] = []
 
-    def _solve(self, qz: np.ndarray) -> tuple[np.ndarray, list]:
-        p = self.params
+    def _solve(self, qz: np.ndarray):
         cost = cosine_distance(qz, self.route_z)
-        _, path = solve_window(cost, self.c, p)
-        return cost, path.rows()
+        dp, path = solve_window(self.axis.expand(cost, self.c), self.axis.hidden_costs(self.c),
+                                self.params)
+        return cost, dp, path
+
+    def _answer(self, cost: np.ndarray, i: int, column: int, matched: bool) -> tuple[int | None, float]:
+        """(route index or None, similarity of the chosen pair) for row ``i``."""
+        j = self.axis.route_index(column, matched)
+        frame = int(self.axis.frame_of[column])
+        return j, float(1 - cost[i, frame]) if frame >= 0 else 0.0
 
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
         p = self.params
         self._z.append(self._std.push(check_query(desc, self.route_z.shape[1])))
-        qz = np.stack(self._z)
-        cost = cosine_distance(qz, self.route_z)
-        dp, path = solve_window(cost, self.c, p)
-        j, m = int(path.columns[-1]), bool(path.matched[-1])
-        conf = confidence_from_dp(dp, j, m, p.k_plus_1, p.scale) if dp is not None else float(m)
-        return MatchResult(len(self._z) - 1, j if m else None, conf, float(1 - cost[-1, j]),
-                           int(np.argmin(cost[-1])), float(timestamp))
+        cost, dp, path = self._solve(np.stack(self._z))
+        col, on = int(path.columns[-1]), bool(path.matched[-1])
+        real = self.axis.real if self.axis.has_gaps else None
+        conf = confidence_from_dp(dp, col, on, p.k_plus_1, p.scale, real) if dp is not None else float(on)
+        j, sim = self._answer(cost, -1, col, on)
+        return MatchResult(len(self._z) - 1, j, conf, sim, int(np.argmin(cost[-1])), float(timestamp))
 
     def run(self, descs: np.ndarray) -> list[MatchResult]:
         """One graph over the whole sequence (standardized causally, as online)."""
         st = RunningStandardizer(self._mean, self._stdv, self.params.prior_frames)
         d = self.route_z.shape[1]
         qz = np.stack([st.push(check_query(x, d)) for x in np.asarray(descs, np.float32)])
-        cost, rows = self._solve(qz)
-        return [MatchResult(i, j if m else None, 1.0 if m else 0.0, float(1 - cost[i, j]),
-                            int(np.argmin(cost[i]))) for i, (j, m) in enumerate(rows)]
+        cost, _, path = self._solve(qz)
+        out = []
+        for i, (col, on) in enumerate(path.rows()):
+            j, sim = self._answer(cost, i, col, on)
+            out.append(MatchResult(i, j, 1.0 if j is not None else 0.0, sim, int(np.argmin(cost[i]))))
+        return out

@@ -8,6 +8,15 @@ for that frame (route index when it went through a matching node,
 ``None`` = off route when through a hidden node). Only frames up to the current one are
 used, so a live walk and a replay give the same answers.
 
+Two things the paper's sliding window does not do (both can be switched off):
+- the window remembers: when it slides, its new first row starts from what the previous
+  window said about that frame (``window_memory``, ``FlowParams.window_memory``), not
+  from a free start where every route frame is equally likely;
+- the route has a time axis: gaps in the recording become unrecorded columns
+  (``match/route_axis.py``), crossed at walking pace and answered "off route".
+The answer also carries the window solution for the newest frames
+(``MatchResult.recent``): a departure or a rejoining shows up there several frames back.
+
 Confidence: the same graph also gives, by dynamic programming, the cheapest path ending
 in each node of the last row. Two margins (in distance units, ``d = 1 - cos``) say how
 much the answer would have to be wrong by:
@@ -30,9 +39,11 @@ from intoer_app.match.flow import DPResult, FlowPath, solve_dp_paces, solve_orto
 from intoer_app.match.hidden_cost import auto_hidden_cost
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
+from intoer_app.match.route_axis import RouteAxis
 from intoer_app.match.similarity import RunningStandardizer, standardize
 
 CONF_TAU = 0.2
+RECENT_ROWS = 10  # rows of the window solution reported in MatchResult.recent
 
 
 def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray) -> float:
@@ -48,69 +59,124 @@ def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std
     return route_z, resolve_hidden_cost(params, route_z)
 
 
-def confidence_from_dp(dp: DPResult, column: int, matched: bool, k_plus_1: int, scale: int) -> float:
-    """See the module doc; ``dp`` is the window's DP, the answer is (column, matched)."""
+def confidence_from_dp(dp: DPResult, column: int, matched: bool, k_plus_1: int, scale: int,
+                       real: np.ndarray | None = None) -> float:
+    """See the module doc; ``dp`` is the window's DP, the answer is (column, matched).
+    ``real``: columns that are recorded route frames (``RouteAxis``); a path ending in an
+    unrecorded column counts as "off route"."""
     bm, bh = dp.best_m[-1].astype(np.float64), dp.best_h[-1].astype(np.float64)
+    if real is not None and not real.all():
+        bh = np.concatenate([bh, bm[~real]])
+        bm = np.where(real, bm, np.inf)
+        matched = matched and bool(real[column])
     cm, ch = bm.min(), bh.min()
     if not matched:
         margin = cm - ch
     else:
         margin = ch - cm
         far = np.abs(np.arange(bm.size) - column) > 2 * (k_plus_1 - 1)
+        far &= np.isfinite(bm)
         if far.any():
             margin = min(margin, bm[far].min() - bm[column])
     margin = max(margin, 0.0) / scale
     return float(1.0 - np.exp(-margin / CONF_TAU))
 
 
-def solve_window(cost: np.ndarray, c: float, p: FlowParams) -> tuple[DPResult | None, FlowPath]:
+def pace_offsets(p: FlowParams) -> list[int]:
+    """Integer prior cost of explaining a window at each pace hypothesis."""
+    return [0 if v == 1.0 else int(round(p.pace_prior * p.scale)) for v in p.paces]
+
+
+def solve_window(cost: np.ndarray, c: float | np.ndarray, p: FlowParams,
+                 start: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[DPResult | None, FlowPath]:
     """Solve one graph under every pace hypothesis; the cheapest path wins. Returns the
     combined DP tables (None when f > 1, where the DP does not apply) and the path, from
-    OR-Tools or the DP per ``p.solver``."""
+    OR-Tools or the DP per ``p.solver``. ``start``: see ``solve_dp_paces``."""
     dp = None
-    offsets = [0 if v == 1.0 else int(round(p.pace_prior * p.scale)) for v in p.paces]
+    offsets = pace_offsets(p)
     if p.f == 1:
-        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, p.step_costs(), p.switch_cost, offsets)
+        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, p.step_costs(), p.switch_cost, offsets,
+                            start)
     if p.solver == "ortools":
-        paths = [solve_ortools(cost, c, p.k_plus_1, p.f, p.scale, sc, p.switch_cost) for sc in p.step_costs()]
+        paths = [solve_ortools(cost, c, p.k_plus_1, p.f, p.scale, sc, p.switch_cost,
+                               None if start is None else (start[0][i], start[1][i]))
+                 for i, sc in enumerate(p.step_costs())]
+        if start is not None:
+            offsets = [0] * len(paths)  # the seeds hold the pace prior already
         return dp, paths[int(np.argmin([q.cost + o for q, o in zip(paths, offsets)]))]
     return dp, dp.path  # type: ignore[union-attr]
+
+
+def window_memory(arrival: tuple[np.ndarray, np.ndarray] | None,
+                  p: FlowParams) -> tuple[np.ndarray, np.ndarray] | None:
+    """Seeds for a slid window's first row from what the previous window said about it.
+
+    Each pace hypothesis keeps its own track from window to window: a hypothesis other
+    than the recording's pace pays its prior spread over the window (``pace_prior /
+    window`` per frame, what one free-start window charged), and may take over from
+    the cheapest track at ``pace_switch_cost``. All seeds are relative to the cheapest
+    node and capped at ``window_memory``: any place can still be reached at that price
+    (relocalization). None = the paper's free start."""
+    if arrival is None or p.window_memory <= 0:
+        return None
+    off = np.asarray(pace_offsets(p), np.int64)[:, None]
+    per_frame = off // max(p.window, 1)
+    switch = np.where(off > 0, int(round(p.pace_switch_cost * p.scale)), 0)
+    am, ah = arrival
+    am = np.minimum(am + per_frame, am.min(axis=0)[None] + switch)
+    ah = np.minimum(ah + per_frame, ah.min(axis=0)[None] + switch)
+    lo = min(int(am.min()), int(ah.min()))
+    cap = int(round(p.window_memory * p.scale))
+    return np.minimum(am - lo, cap), np.minimum(ah - lo, cap)
 
 
 class OnlineFlowMatcher:
     """Sliding-window flow matcher (see the module doc)."""
 
     def __init__(self, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
-                 params: FlowParams | None = None):
+                 params: FlowParams | None = None, route_times: np.ndarray | None = None):
         self.params = params or FlowParams()
         self.route_z, self.c = prepare_flow_route(route_desc, route_mean, route_std, self.params)
+        self.axis = RouteAxis(len(self.route_z), route_times if self.params.fill_gaps else None)
         self._std = RunningStandardizer(route_mean, route_std, self.params.prior_frames)
         self._rows: deque[np.ndarray] = deque(maxlen=self.params.window)
         self._t = 0
+        self._start: tuple[np.ndarray, np.ndarray] | None = None  # seeds of the first row
+        self._arrival: tuple[np.ndarray, np.ndarray] | None = None  # last solve's row 1
 
     def reset(self) -> None:
         """Forget the window (after a camera gap): the position is found again from new
         frames only. The query's running statistics are the walk's and are kept."""
         self._rows.clear()
+        self._start = self._arrival = None
 
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
         p = self.params
         z = self._std.push(check_query(desc, self.route_z.shape[1]))
         sim = self.route_z @ z
-        self._rows.append(np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32))
+        row = np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32)
+        if len(self._rows) == self._rows.maxlen:  # the window slides: row 1 becomes row 0
+            self._start = window_memory(self._arrival, p)
+        self._rows.append(self.axis.expand(row, self.c))
         cost = np.stack(self._rows)
-        dp, path = solve_window(cost, self.c, p)
-        j, matched = int(path.columns[-1]), bool(path.matched[-1])
-        conf = confidence_from_dp(dp, j, matched, p.k_plus_1, p.scale) if dp is not None else float(matched)
-        if matched and conf < p.min_confidence:
-            matched = False
+        dp, path = solve_window(cost, self.axis.hidden_costs(self.c), p, self._start)
+        self._arrival = dp.arrival if dp is not None else None
+        col, on = int(path.columns[-1]), bool(path.matched[-1])
+        real = self.axis.real if self.axis.has_gaps else None
+        conf = confidence_from_dp(dp, col, on, p.k_plus_1, p.scale, real) if dp is not None else float(on)
+        j = self.axis.route_index(col, on)
+        if j is not None and conf < p.min_confidence:
+            j = None
+        tail = range(max(0, len(path.columns) - RECENT_ROWS), len(path.columns) - 1)
+        recent = tuple(self.axis.route_index(int(path.columns[i]), bool(path.matched[i])) for i in tail)
         res = MatchResult(
             query_index=self._t,
-            route_index=j if matched else None,
+            route_index=j,
             confidence=conf,
-            similarity=float(sim[j]),
+            similarity=float(sim[self.axis.frame_of[col]]) if self.axis.real[col] else 0.0,
             best_index=int(np.argmax(sim)),
             timestamp=float(timestamp),
+            recent=recent + (j,),
         )
         self._t += 1
         return res

@@ -54,6 +54,21 @@ class FlowParams:
         valid for ``f == 1``; tests check both against exhaustive enumeration). One unit
         of flow through a DAG is a shortest path, and the DP solves it in 1-8 ms per
         frame where OR-Tools takes 30 ms (N=200) to 440 ms (N=1788) at W=20.
+    ``window_memory``: a window that slides on starts where the previous one said the
+        walk was (its cheapest ways into the new first row), instead of the paper's free
+        start, relative costs capped at this value (0 = free start). With a free start
+        every window may explain its 30 frames from scratch -- e.g. as "off route, then
+        the look-alike frames after a cut" on a night walk whose true matches are barely
+        below ``c`` -- and forgets which pace it had settled on. The cap is the price of
+        relocalizing anywhere else. Gardens Point day pair F1 0.956 -> 0.997, off-route
+        file precision 0.83 -> 0.98 (docs/accuracy.md, study (g)).
+    ``pace_switch_cost``: with ``window_memory``, each pace hypothesis keeps its own
+        track; taking over from the cheapest track at another pace costs this (walks at
+        0.5x / 2x keep their accuracy, a 1x walk stops flickering between paces).
+    ``fill_gaps``: where the route's timestamps jump (a camera drop-out, refused frames,
+        a part cut out), put unrecorded columns into the graph so that a path crosses
+        the gap at walking pace instead of in one step (``match/route_axis.py``). Needs
+        the route's timestamps (``make_matcher(..., route_times=...)``).
     """
 
     c: float | Literal["auto"] = "auto"
@@ -69,6 +84,9 @@ class FlowParams:
     min_confidence: float = 0.3
     scale: int = 1000
     solver: Literal["ortools", "dp"] = "dp"
+    fill_gaps: bool = True
+    window_memory: float = 3.0
+    pace_switch_cost: float = 1.5
 
     def __post_init__(self) -> None:
         if self.k_plus_1 < 1:
@@ -83,6 +101,8 @@ class FlowParams:
             raise ConfigError(f"match params: f must be >= 1, got {self.f}")
         if self.window < 1:
             raise ConfigError(f"match params: window must be >= 1, got {self.window}")
+        if self.window_memory < 0 or self.pace_switch_cost < 0:
+            raise ConfigError("match params: window_memory and pace_switch_cost must be >= 0")
         if self.prior_frames < 0:
             raise ConfigError(f"match params: prior_frames must be >= 0, got {self.prior_frames}")
         if self.c != "auto" and not isinstance(self.c, (int, float)):

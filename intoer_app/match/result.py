@@ -14,6 +14,13 @@ class MatchResult:
     position may be trusted; the cue policy stays silent about position when it is low.
     ``similarity`` is the raw standardized cosine similarity of the chosen pair (for
     diagnostics), ``best_index`` the single-frame nearest neighbour.
+
+    ``recent`` is the window solution's answer for the newest few query frames, oldest
+    first, ending with this frame's (route index or ``None``). A sequence matcher
+    revises earlier frames as new ones arrive, so when the walker leaves (or rejoins)
+    the route the whole departure shows up here at once, several frames back, while the
+    per-frame answers only ever report the newest frame. Empty for matchers without a
+    window.
     """
 
     query_index: int
@@ -22,6 +29,7 @@ class MatchResult:
     similarity: float = 0.0
     best_index: int | None = None
     timestamp: float = 0.0
+    recent: tuple[int | None, ...] = ()
 
     @property
     def on_route(self) -> bool:

@@ -26,8 +26,10 @@ class Pipeline:
 
 
 def route_matcher(route: Route, embedder: Embedder, kind: str, params: FlowParams):
-    """The matcher for ``route``: decoded route descriptors + the route's own stats."""
-    return make_matcher(kind, embedder.decode(route.codes), route.mean, route.std, params)
+    """The matcher for ``route``: decoded route descriptors + the route's own stats and
+    recording times."""
+    return make_matcher(kind, embedder.decode(route.codes), route.mean, route.std, params,
+                        route_times=route.timestamps)
 
 
 def build_pipeline(route_path: Path, *, model_dir: Path | None = None, matcher: str = "online",

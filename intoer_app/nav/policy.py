@@ -13,6 +13,7 @@ the route and rejoin it (``benchmarks/guidance_walks.py``, ``docs/guidance.md``)
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from collections import deque
 from dataclasses import dataclass, field, replace
 from enum import Enum
@@ -60,7 +61,7 @@ class PolicySettings:
     # elsewhere); a supporting frame takes 2 off the count. Set from the matcher's runs
     # of false rejections while truly on route (docs/guidance.md): lower it only with a
     # matcher that rarely rejects on route.
-    off_route_frames: int = 6
+    off_route_frames: int = 5
     # Never localized since the start (or since the camera came back): after this many
     # frames without a position fix say "Route not found yet." once -- never "off route",
     # because the matcher may simply not have settled (or it is dark).
@@ -73,6 +74,16 @@ class PolicySettings:
     # Consecutive confident, mutually consistent matches before "back on route"
     # (a single rejected frame inside the run is tolerated).
     back_on_frames: int = 5
+    # Count the sequence matcher's revised answers for the last few frames
+    # (``MatchResult.recent``) towards that run when its newest answer has at least
+    # ``path_min_confidence``: when the walker rejoins, the window solution moves the
+    # change several frames back at once, so the sustained run is there frames before
+    # the per-frame answers alone show it (0.5 also let look-alike stretches through).
+    path_evidence: bool = True
+    path_min_confidence: float = 0.7
+    # "Back on route" (and relocalizing while on route) needs the run to advance at this
+    # fraction of the recorded pace (0 disables; the first fix may stand still).
+    min_rejoin_pace: float = 0.3
     # Per query frame, how far the route index may step back / forward and still be
     # consistent. Forward 4 = walking up to 4x faster than recorded when the walk is
     # processed at the recording's frame rate; raise it if queries are sparser.
@@ -184,6 +195,15 @@ class RouteFacts:
         idx = np.arange(self.n_frames)
         return float(np.interp(b, idx, self.cum_dist_m) - np.interp(a, idx, self.cum_dist_m))
 
+    @cached_property
+    def frames_per_second(self) -> float | None:
+        """The recording's usual frame rate (median spacing), None without timestamps."""
+        if self.timestamps is None:
+            return None
+        dt = np.diff(np.asarray(self.timestamps, dtype=float))
+        dt = dt[dt > 0]
+        return float(1.0 / np.median(dt)) if dt.size else None
+
     @property
     def length_m(self) -> float | None:
         return None if self.cum_dist_m is None else float(self.cum_dist_m[-1])
@@ -263,6 +283,7 @@ class _Memory:
     arrived: bool = False
     done: bool = False  # arrived and then walked off the end: nothing more to say
     frame: int = -1
+    times: deque = field(default_factory=lambda: deque(maxlen=32))  # (query_index, t)
 
 
 class CuePolicy:
@@ -321,10 +342,11 @@ class CuePolicy:
                  or abs(m.best_index - m.route_index) <= s.nn_agree_frames)
         if obs is not None and obs.confidence >= s.min_confidence:
             mem.last_confident_t = t
+        mem.times.append((m.query_index, t))
         if mem.state is _State.ON:
             cues = self._update_on(obs, t)
         else:
-            cues = self._update_searching(obs, t)
+            cues = self._update_searching(obs, t, m)
         if mem.arrived:
             # Past the end: only leaving the route is still news (once).
             cues = [c for c in cues if c.kind in (CueKind.ARRIVED, CueKind.OFF_ROUTE)]
@@ -337,7 +359,8 @@ class CuePolicy:
         pos = self.position_at(t)
         if pos is not None:
             text = self._position_words(pos)
-        elif mem.state is _State.OFF:
+        elif mem.state is _State.OFF and not mem.good_run:
+            # (with a run of route matches building up, "off route" may already be old)
             last = self._last_passed_label()
             text = "Off route." + (f" Last known position after {last}." if last else "")
         else:
@@ -371,7 +394,7 @@ class CuePolicy:
                                Priority.HIGH, time=t, frame=self._m.frame)])
 
     # ----------------------------------------------------------------- state machine
-    def _update_searching(self, obs: _Obs | None, t: float) -> list[Cue]:
+    def _update_searching(self, obs: _Obs | None, t: float, m: MatchResult) -> list[Cue]:
         """UNKNOWN or OFF: wait for a sustained consistent run before trusting a position.
 
         Only confident matches join the run; a low-confidence match consistent with it is
@@ -392,17 +415,22 @@ class CuePolicy:
                 mem.misses += 1
                 if mem.misses >= 2:
                     mem.good_run = []
-            if obs is None and mem.state is _State.OFF and self._talks() \
+            if obs is None and mem.state is _State.OFF and self._talks() and not mem.good_run \
                     and s.off_route_reminder_s > 0 and mem.last_off_cue_t is not None \
                     and t - mem.last_off_cue_t >= s.off_route_reminder_s:
                 mem.last_off_cue_t = t
                 cues.append(self._cue(CueKind.OFF_ROUTE, "Still off route.", Priority.HIGH, t))
             return cues
+        path_run = self._path_run(m)
+        if len(path_run) > len(mem.good_run) + 1 and self._chain(path_run) \
+                and path_run[-1].route_index == obs.route_index:
+            mem.good_run = path_run[:-1]  # the window solution already has the run
         if mem.good_run and not self._consistent(mem.good_run[-1], obs):
             mem.good_run = []
         mem.good_run.append(obs)
         mem.misses = 0
-        if len(mem.good_run) < s.back_on_frames or not self._run_is_tight(mem.good_run):
+        if len(mem.good_run) < s.back_on_frames or \
+                not self._run_is_tight(mem.good_run, moving=mem.state is _State.OFF):
             return cues
         # Position fix: trust the run.
         was, told = mem.state, mem.notice_said
@@ -434,7 +462,7 @@ class CuePolicy:
             mem.good_run.append(obs)
             if len(mem.good_run) >= 2:
                 mem.against = max(0, mem.against - 2)
-            if len(mem.good_run) >= s.back_on_frames and self._run_is_tight(mem.good_run):
+            if len(mem.good_run) >= s.back_on_frames and self._run_is_tight(mem.good_run, True):
                 self._fix_position(mem.good_run[-max(s.position_window, s.back_on_frames):])
             return []
         if consistent and not confident:
@@ -449,7 +477,7 @@ class CuePolicy:
                 if mem.good_run and not self._consistent(mem.good_run[-1], obs):
                     mem.good_run = []
                 mem.good_run.append(obs)
-                if len(mem.good_run) >= s.back_on_frames and self._run_is_tight(mem.good_run):
+                if len(mem.good_run) >= s.back_on_frames and self._run_is_tight(mem.good_run, True):
                     # The matcher consistently puts us elsewhere on the route: follow it.
                     self._fix_position(mem.good_run[-s.position_window:])
                     return []
@@ -494,9 +522,12 @@ class CuePolicy:
                 mem.ahead_said.add(i)
         mem.progress_said = max(mem.progress_said, self._milestone(mem.pos))
 
-    def _run_is_tight(self, run: list[_Obs]) -> bool:
+    def _run_is_tight(self, run: list[_Obs], moving: bool = False) -> bool:
         """Do the run's matches lie on one forward line (none off it by more than the
-        tight residual)? A matcher stuck on one frame while the others move is not."""
+        tight residual)? A matcher stuck on one frame while the others move is not.
+        ``moving``: the line must also advance at ``min_rejoin_pace`` of the recorded
+        pace -- whoever rejoins the route has just walked onto it, while a sequence
+        matcher that jumped ahead onto look-alike frames tends to sit on one of them."""
         if len(run) < 3:
             return True
         ts = np.array([o.t for o in run])
@@ -504,6 +535,9 @@ class CuePolicy:
         slope = _theil_sen(ts, ys)
         if slope is None:
             return True
+        rate = self.route.frames_per_second
+        if moving and rate is not None and slope < self.settings.min_rejoin_pace * rate:
+            return False
         resid = ys - (np.median(ys - slope * ts) + slope * ts)
         return bool(np.max(np.abs(resid)) <= self.settings.tight_residual_frames)
 
@@ -653,6 +687,25 @@ class CuePolicy:
         return self.route.landmarks[passed[-1]].label if passed else None
 
     # ----------------------------------------------------------------- helpers
+    def _path_run(self, m: MatchResult) -> list[_Obs]:
+        """The trailing matched run of the window solution (``m.recent``) as observations
+        carrying this frame's confidence; [] when the setting is off or none is given."""
+        s = self.settings
+        if not s.path_evidence or not m.recent or m.recent[-1] is None \
+                or m.confidence < s.path_min_confidence:
+            return []
+        times = dict(self._m.times)
+        out: list[_Obs] = []
+        for back, ri in enumerate(reversed(m.recent)):
+            qi = m.query_index - back
+            if ri is None or qi not in times:
+                break
+            out.append(_Obs(qi, int(ri), times[qi], float(m.confidence)))
+        return out[::-1]
+
+    def _chain(self, run: list[_Obs]) -> bool:
+        return all(self._consistent(a, b) for a, b in zip(run, run[1:]))
+
     def _consistent(self, prev: _Obs | None, obs: _Obs, ref: int | None = None) -> bool:
         """Is ``obs`` a plausible next step after ``prev`` (position ``ref`` if given)?"""
         if prev is None:
