@@ -32,6 +32,18 @@ def _walk_rows(results) -> str:
     return "\n".join(rows)
 
 
+def target_words(tot: dict) -> str:
+    """Which of the issue's three targets this run meets, in words."""
+    pos, off, back = tot["position"], tot["off_within"], tot["back_within"]
+    parts = [
+        f"position claims {'met' if pos[0] == pos[1] else 'not met'} ({pos[0]}/{pos[1]})",
+        f"off route within {gw.TARGET_OFF} {'met' if off[0] == off[1] else 'not met'} ({off[0]}/{off[1]})",
+        f"back on route within {gw.TARGET_BACK} {'met' if back[0] == back[1] else 'not met'} "
+        f"({back[0]}/{back[1]}; see \"What is still missed\")",
+    ]
+    return "; ".join(parts) + "."
+
+
 def render(results, tab: str, tot: dict, settings, sweep: str, matcher: str, matcher_id: str) -> str:
     pct = gw._pct
     wrong = [(r.walk.name, *x) for r in results for x in r.scores["wrong"]]
@@ -105,9 +117,7 @@ within {gw.TARGET_BACK} frames of rejoining: **{tot['back_within'][0]}/{tot['bac
 (slowest {tot['back_max']} frames), false "off route" while truly on route: **{tot['false_off']}**.
 
 Targets: 100 % of position claims correct, "off route" within 5 frames, "back on route"
-within 10. **They are not all met with the matcher as it is** (see "What the matcher would
-need"); the policy is tuned so that what it does say is right as often as the matcher
-allows, and it stays silent rather than guess.
+within 10. This run: {target_words(tot)}
 
 Every wrong cue of this run:
 
@@ -121,89 +131,89 @@ position, red/green vertical lines = "off route"/"back on route" cues, cyan line
 landmarks): `docs/img/guidance_gp_detour_day.png`, `guidance_gp_detour_night.png`,
 `guidance_gp_offroute_night.png`, `guidance_gp_first_third_night.png`.
 
-## Before this tuning
+## What changed in this round, and what each part bought
 
-The previous policy (`intoer_app/nav/policy.py` of commit 13fb2b2), replayed through the
-same matcher answers (the policy is pure), with three matcher versions of that day:
+Replayed through the policy (it is pure, so a replay is exactly what the pipeline says)
+on the recorded matcher answers of each version; same 12 walks, same scoring.
 
-| matcher | policy | position claims correct | landmark cues correct | off route within 5 f (slowest) | back on route within 10 f | false off route |
+| matcher | policy | position claims correct | landmark cues correct | off route within 5 f (slowest) | back on route within 10 f (slowest) | false off route |
 |---|---|---|---|---|---|---|
-| 20:30 (window 10, no switch cost) | previous | 78/104 (75 %) | 34/36 | 1/6 (23) | 3/8 | 55 |
-| 20:30 | this one | 82/96 (85 %) | 34/34 | 3/6 (11) | 2/8 | 10 |
-| 20:55 (window 20, switch cost 0.2) | previous | 196/217 (90 %) | 71/77 | 1/6 (20) | 5/8 | 21 |
-| 20:55 | this one | 173/186 (93 %) | 70/74 | 2/6 (35) | 5/8 | 3 |
-| 21:20 (paces, window 30) | previous | 203/224 (91 %) | 77/83 | 1/6 (23) | 2/8 | 13 |
-| 21:20 | this one | 194/214 (91 %) | 79/82 | 2/6 (34) | 1/8 | 2 |
+| free-start window (the previous round) | previous round | 194/214 (91 %) | 79/82 | 2/6 (34) | 1/8 (35) | 2 |
+| free-start window | this round | 196/211 (93 %) | 79/82 | 3/6 (31) | 2/8 (35) | 3 |
+| window memory + route time axis | previous round's settings | 206/212 (97 %) | 82/82 | 5/6 (6) | 4/8 (36) | 1 |
+| window memory + route time axis | this round | see "Results" | | | | |
 
-The previous policy also said "Off route." at frame 8-9 of every walk whose first frames
-the matcher rejected (all night walks with the 20:30 matcher), before any position fix,
-and flip-flopped: `gp_full_day` (a walk that never leaves the route) got 9 false "off
-route" with the 20:30 matcher.
+**The matcher** (`intoer_app/match/`, details in `docs/accuracy.md`, study (g)):
 
-## The "off route at 0.9 s, then flip-flop" report
+* *The window remembers.* The paper's sliding window starts every frame from scratch:
+  any route frame may begin the 30-frame explanation for free. On the night detour that
+  let a window explain itself as "off route for 25 frames, then the look-alike frames
+  after the cut", because night matches are barely cheaper than the hidden cost, and on
+  day walks it let each window re-pick its pace and stick on look-alike frames. Now a slid
+  window's first row starts from what the previous window said about that frame, per
+  pace hypothesis, capped at `window_memory` = 3.0 (the price of relocalizing anywhere
+  else), and another pace takes over at `pace_switch_cost` = 1.5. Matcher precision on
+  `gp_full_day` 0.92 -> 0.99, `gp_offroute_day` 0.83 -> 0.98.
+* *The route has a time axis.* Where the recording's timestamps jump, the graph gets as
+  many unrecorded columns as frames would have been taken (cost `c`, no hidden node,
+  motion prior kept), so a path crosses the hole at walking pace and the frames meanwhile
+  are "off route". On the detour walks below the route files keep the original times, so
+  the matcher knows 40 s (Gardens Point), 22 s (corridor) or 60 steps (Nordland) are
+  missing; before, it stepped across the cut onto the look-alike frames after it and
+  answered them confidently for up to 20 frames (`gp_detour_day` "off route" delay 34 ->
+  3 frames). **This is information a real detour does not give:** a walker who leaves a
+  route recorded without a hole gets no help from it. Walks (b) and the first-third
+  walks have no hole, and their "off route" / "back on route" delays come from the
+  descriptors and window memory alone.
+* *The window solution is reported.* `MatchResult.recent` holds the current solution's
+  answers for the last 10 frames; when the walker rejoins, it already shows the
+  rejoining several frames back.
 
-Both parts contributed; the policy's part is fixed.
+**The policy**:
 
-* **Policy**: before the first position fix it said "Off route." after
-  `off_route_frames + start_grace_frames` = 9 rejected frames, i.e. 0.9 s at the CLI's
-  default 10 fps for folder cameras. A matcher whose running statistics have not settled
-  (or a night walk it cannot match) rejects those frames although the user stands on the
-  route. Now the policy never says "off route" before it has had a position: after
-  `not_found_notice_frames` frames it says once "Route not found yet." and, when it finds
-  the route, "On route.".
-* **Policy**: it counted a low-confidence match as evidence of having left, and went off
-  route on 4 such frames out of 5, while "back on route" took 5 matches; the matcher
-  answers the right place with low confidence often (see the precision table below), so
-  the two thresholds alternated every few frames. Now a low-confidence match consistent
-  with the track is neutral, "off route" needs `off_route_frames` frames against the track
-  (a supporting frame takes 2 off the count), a single rejected frame inside a "back on
-  route" run is tolerated, and after some seconds without support the position is
-  re-acquired from a consistent run instead of judging new matches against a stale
-  position (which had turned correct matches after a gap into "evidence" of leaving).
-* **Matcher**: it rejects runs of consecutive frames while truly on route (first column
-  below; the window-10 matcher of earlier that day: up to 8-9 on Gardens Point day, with
-  rejection confidence 1.00). No policy can tell those from truly leaving within 5 frames.
+* `path_evidence` (new): a rejoining run may be taken from `MatchResult.recent` when the
+  newest answer has `path_min_confidence` = 0.7 (with 0.5 look-alike stretches at the
+  start of the first-third walks were trusted too: 5 wrong claims). "Back on route"
+  within 10 frames: 4/8 -> 6/8.
+* `min_rejoin_pace` (new, 0.3): "back on route" (and relocalizing while on route) needs
+  the run to advance at 0.3 of the recorded pace. On `nordland_detour` the matcher sat on
+  one look-alike route frame for 16 frames with confidence 0.9 while the train was still
+  on the cut-out part; whoever rejoins a route has just walked onto it. The first fix of
+  a walk may stand still.
+* `off_route_frames` 6 -> 5: the matcher's longest run of rejections while truly on route
+  (first column below) is now short enough outside Nordland's winter tunnel stretch.
+* While off route and confident route matches are arriving, "Where am I?" answers
+  "Position uncertain." instead of "Off route." and the 30 s reminder waits: "off route"
+  may already be old news.
 
-## What the matcher would need
+## What is still missed
 
 The matcher's answers on these walks, as the policy sees them:
 
 {matcher}
 
-* **Informative rejections, quickly.** "Off route within 5 frames" with no false alarm
-  needs on-route rejection runs shorter than 5 frames (first column) and a rejection within
-  1-2 frames of truly leaving. On the detour walks the matcher instead carries its path
-  along the route past the removed part (second column: truly-off frames it matched
-  confidently) -- with the matcher of 20:55 that day, on `gp_detour_day` it answered route
-  frames 81..103 for the 36 frames of the removed segment, moving forward at a plausible
-  pace with confidence 0.55-0.8, while its single-frame nearest neighbour pointed
-  elsewhere (see `docs/img/guidance_gp_detour_day.png` for this run). From the answers alone that is
-  indistinguishable from walking on; it causes the "never" in the delay column and most
-  wrong position claims. The motion prior and switch cost make leaving costly; the hidden
-  cost should win once the frames stop looking like the route.
-* **No lag or stick.** Several wrong positions are the matcher sticking on one route frame
-  for 3-6 frames while the walker moves on, or running 3-4 frames ahead, with confidence
-  0.75-0.9 (e.g. `gp_full_day` queries 153-155 and 167-169 answered 149 and 162-163 with
-  the matcher of 21:12). The policy reads a robust line through recent matches and speaks no
-  position on a frame whose match is off that line, which absorbs short sticks, not long
-  ones.
-* **Calibrated confidence.** A confidence where >= `min_confidence` means "within
-  tolerance" in >= 99 % of frames (third column) would let the policy speak earlier and be
-  right every time.
+* `gp_first_third_night`: the night walk reaches the start of the route at query 64; the
+  matcher's matches stay below confidence 0.7 (night against day, recall@1 0.43) and the
+  first confident run, at query 81, is a look-alike 40 frames on; the position is found at
+  query ~100. Nothing in the answers distinguishes those frames earlier.
+* `nordland_detour`: the winter train rejoins at step 180 but the matcher holds a
+  look-alike route frame (129-134) from step 150 to 191 with confidence 0.7-0.9; the
+  policy says nothing about it (it does not move), and "back on route" comes when the
+  matcher lets go, 15 frames after rejoining. Earlier in the same walk the matcher rejects
+  13 on-route frames in a row (steps 19-31, confidence 0.5-0.8 for "off"): one false
+  "off route".
+* Where-am-I at the first frame after rejoining still says "Off route." (scored wrong:
+  the truth changed one frame earlier).
 
 ## Defaults (`PolicySettings`, TOML table `[policy]`)
 
 {_defaults(settings)}
 
-Changed in this tuning (previous value in brackets): `off_route_frames` 6 [4] with the
-new neutral low-confidence rule; `not_found_notice_frames` 10 (new; replaces
-`start_grace_frames`, which only delayed a start-of-walk "off route" that is no longer
-said); `pace_window_s` 10 [6] (with the stuck matcher of the earlier run: 82/96 position
-claims correct vs 77/93 with 6 s); `tight_residual_frames` 2.0 (new);
-`landmark_reached_frames` 0 [1] ("reached" at, not one frame before, the landmark: 1 was
-early on Nordland's ±1 tolerance); `nn_agree_frames` 0 (new, off: requiring the
-single-frame nearest neighbour to agree removed a few wrong claims but about a fifth of
-the right ones, mostly at night; see the sweep).
+Earlier rounds set `off_route_frames` (now 5), `not_found_notice_frames` 10,
+`pace_window_s` 10, `tight_residual_frames` 2.0, `landmark_reached_frames` 0 ("reached"
+at, not one frame before, the landmark: 1 was early on Nordland's ±1 tolerance) and
+`nn_agree_frames` 0 (requiring the single-frame nearest neighbour to agree removed about
+a fifth of the right claims, mostly at night).
 
 One knob at a time around the defaults, replayed through the policy on this run's matcher
 answers (the policy is pure, so this is what the pipeline would have said):
@@ -218,7 +228,11 @@ answers (the policy is pure, so this is what the pipeline would have said):
   within `tight_residual_frames` of the robust line; a landmark passed while the track was
   not tight is not announced late as "reached". Where-am-I states a position only when the
   track is tight and fresh, dead-reckoned at the walker's pace to the moment of asking.
-* "Back on route" / relocalization need a run whose matches lie on one forward line.
+* "Back on route" / relocalization need a run whose matches lie on one forward line,
+  advancing at `min_rejoin_pace` of the recorded pace; the run may come from the
+  matcher's window solution (`path_evidence`) when the newest answer is confident.
+* While off route with route matches arriving, where-am-I says "Position uncertain." and
+  the off-route reminder waits.
 * After `pace_window_s / 2` seconds without a supporting match the position is
   re-acquired from a consistent run (silently), not judged against the stale position.
 * `nn_agree_frames` (off by default): optionally ignore matches whose single-frame

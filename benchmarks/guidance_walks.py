@@ -257,12 +257,15 @@ def replay_policy(r: WalkResult, settings: PolicySettings) -> WalkResult:
 
 
 SWEEPS = {  # one knob at a time around the defaults, replayed on the recorded answers
-    "off_route_frames": (4, 5, 8, 10),
+    "off_route_frames": (4, 6, 8),
     "min_confidence": (0.3, 0.4, 0.6),
     "back_on_frames": (3, 4, 6),
+    "path_evidence": (False,),
+    "path_min_confidence": (0.5, 0.6, 0.8),
+    "min_rejoin_pace": (0.0,),
     "pace_window_s": (6.0,),
     "tight_residual_frames": (1.0, 3.0),
-    "nn_agree_frames": (4, 8),
+    "nn_agree_frames": (4,),
 }
 
 

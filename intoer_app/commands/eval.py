@@ -68,6 +68,8 @@ def register(subparsers) -> None:
     g.add_argument("--min-confidence", type=float, default=None, help="reject matches below this confidence")
     g.add_argument("--f", type=int, default=None, help="units of flow")
     g.add_argument("--solver", choices=("ortools", "dp"), default=None)
+    g.add_argument("--window-memory", type=float, default=None,
+                   help="cap of what a slid window remembers (0 = the paper's free start)")
     s = p.add_argument_group("seqslam parameters (OpenSeqSLAM defaults)")
     s.add_argument("--ds", type=int, default=None, help="sequence length (default 10)")
     s.add_argument("--vmin", type=float, default=None, help="min velocity (default 0.8)")
@@ -81,7 +83,7 @@ def flow_params(args):
     from intoer_app.match.params import FlowParams
 
     changes = {k: getattr(args, k) for k in ("c", "k_plus_1", "window", "prior_frames", "ratio",
-                                             "min_confidence", "f", "solver")
+                                             "min_confidence", "f", "solver", "window_memory")
                if getattr(args, k, None) is not None}
     try:
         return FlowParams().with_(**changes)
