@@ -90,6 +90,8 @@ def test_route_axis_puts_unrecorded_columns_into_gaps_only():
     jitter = RouteAxis(5, np.array([0.0, 0.1, 0.22, 0.3, 0.41]))  # live frame jitter
     assert not jitter.has_gaps
     assert not RouteAxis(4, np.zeros(4)).has_gaps  # no clock at all: left alone
+    long = RouteAxis(4, np.array([0.0, 1.0, 2.0, 600.0]))  # 10 min away: a pause, mostly
+    assert int((~long.real).sum()) == 60
     rows = ax.expand(np.zeros((2, 7), np.float32), 0.9)
     assert rows.shape == (2, 13) and np.all(rows[:, 4:10] == np.float32(0.9))
     h = ax.hidden_costs(0.9)

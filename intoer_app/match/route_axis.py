@@ -10,7 +10,7 @@ really still in the unrecorded part (on Gardens Point with 40 frames cut out, th
 followed frames past the cut for 20 frames).
 
 So every gap in the recording's timestamps becomes as many *unrecorded columns* as frames
-would have been taken there at the recording's usual spacing. They cost the hidden cost
+would have been taken there at the recording's usual spacing (at most a minute's worth). They cost the hidden cost
 ``c`` (no evidence either way, exactly what "off route" costs) and keep the motion prior,
 so a path crosses them at the walker's pace, and a frame whose best explanation lies in
 one is answered "off route": there is nothing recorded to say where it is.
@@ -21,7 +21,10 @@ from __future__ import annotations
 import numpy as np
 
 GAP_FACTOR = 1.5  # a step this many times the usual spacing has frames missing in it
-MAX_FILL = 3000  # unrecorded columns per gap at most (5 min at 10 fps)
+# A hole is filled with at most this much walking: a longer one is more likely a pause
+# (the helper stood still while the camera was away) than a minute of unrecorded route,
+# and every filled column is one the walker later crosses as "off route".
+MAX_FILL_S = 60.0
 NO_NODE = 10.0  # a cost no path pays (distances are <= 2)
 
 
@@ -47,7 +50,7 @@ class RouteAxis:
             return ident  # no usable clock (all equal, or not in order)
         usual = float(np.median(pos))
         fill = np.where(dt >= GAP_FACTOR * usual, np.rint(dt / usual) - 1, 0)
-        fill = np.clip(fill, 0, MAX_FILL).astype(np.int64)
+        fill = np.clip(fill, 0, round(MAX_FILL_S / usual)).astype(np.int64)
         if not fill.any():
             return ident
         out = np.full(n + int(fill.sum()), -1, np.int64)
