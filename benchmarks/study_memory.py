@@ -1,6 +1,7 @@
 """Study (g): a sliding window that remembers where the walk was (``window_memory``).
 
-    nice .venv/bin/python benchmarks/study_memory.py            # about 10 minutes
+    nice .venv/bin/python benchmarks/study_memory.py            # about 15 minutes
+    nice .venv/bin/python benchmarks/study_memory.py relocalization   # one part only
 
 Three measurements, all with the shipped model and the online matcher:
 
@@ -16,6 +17,7 @@ Three measurements, all with the shipped model and the online matcher:
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +32,7 @@ from intoer_app.evaluation.metrics import load_gt  # noqa: E402
 from intoer_app.match import FlowParams  # noqa: E402
 from intoer_app.match.online import OnlineFlowMatcher  # noqa: E402
 from intoer_app.match.similarity import route_stats  # noqa: E402
+from intoer_app.nav.policy import CuePolicy, RouteFacts  # noqa: E402
 
 
 def accuracy(emb: Embedder) -> None:
@@ -79,32 +82,43 @@ def relocalization(emb: Embedder) -> None:
     gt = load_gt(DATA / GP / "gt_aligned_pm2.csv")
     query, _ = decoded(emb, f"{GP}/day_right")
     qs = list(range(0, 120)) + list(range(40, 200))
-    print("| window_memory | frames to relocalize after the jump | confident wrong answers meanwhile |")
-    print("|---|---|---|")
+    facts = RouteFacts("gp", len(route), (), tuple(float(i) for i in range(len(route))))
+    print("| window_memory | frames to relocalize after the jump | confident wrong answers "
+          "meanwhile | policy: \"off route\" / \"back on route\" (frames after the jump) | "
+          "where-am-I positions after the jump (every 5th frame): right / wrong |")
+    print("|---|---|---|---|---|")
     for wm in (0.0, 2.0, 3.0, 5.0):
         m = OnlineFlowMatcher(route, mean, std, FlowParams(window_memory=wm))
-        ok, said = [], []
-        for q in qs:
-            r = m.push(query[q])
+        policy = CuePolicy(facts)
+        ok, said, state, answers = [], [], {}, [0, 0]
+        for step, q in enumerate(qs):
+            r = replace(m.push(query[q]), query_index=step, timestamp=float(step))
             ok.append(r.route_index is not None and gt.lo[q] <= r.route_index <= gt.hi[q])
             said.append(r.route_index is not None)
+            for c in policy.update(r):
+                if step >= 120 and c.kind.value in ("off_route", "back_on_route"):
+                    state.setdefault(c.kind.value, step - 120)
+            pos = policy.position_at(float(step)) if step >= 120 and step % 5 == 4 else None
+            if pos is not None:
+                answers[0 if gt.lo[q] <= pos <= gt.hi[q] else 1] += 1
         after, s_after = ok[120:], said[120:]
         first = next((i for i in range(len(after)) if all(after[i:i + 10])), None)
         wrong = sum(1 for i in range(first or len(after)) if s_after[i] and not after[i])
-        print(f"| {wm:g} | {first} | {wrong} |", flush=True)
+        print(f"| {wm:g} | {first} | {wrong} | {state.get('off_route')} / {state.get('back_on_route')} "
+              f"| {answers[0]} / {answers[1]} |", flush=True)
 
 
 def main() -> int:
     if not DATA.is_dir():
         print(f"datasets not found at {DATA}; nothing to measure", file=sys.stderr)
         return 2
+    parts = sys.argv[1:] or ["accuracy", "pace", "relocalization"]
     emb = Embedder()
-    print("## (g) 1. accuracy\n")
-    accuracy(emb)
-    print("\n## (g) 2. pace\n")
-    paces(emb)
-    print("\n## (g) 3. relocalization\n")
-    relocalization(emb)
+    for k, (name, fn) in enumerate((("accuracy", accuracy), ("pace", paces),
+                                    ("relocalization", relocalization)), 1):
+        if name in parts:
+            print(f"\n## (g) {k}. {name}\n")
+            fn(emb)
     return 0
 
 
