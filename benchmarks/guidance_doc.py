@@ -193,9 +193,11 @@ The matcher's answers on these walks, as the policy sees them:
 {matcher}
 
 * `gp_first_third_night`: the night walk reaches the start of the route at query 64; the
-  matcher's matches stay below confidence 0.7 (night against day, recall@1 0.43) and the
-  first confident run, at query 81, is a look-alike 40 frames on; the position is found at
-  query ~100. Nothing in the answers distinguishes those frames earlier.
+  matcher answers "off route" for 30 of the next 31 frames (17 in a row, first column;
+  night against day has recall@1 0.43, and a first fix has no earlier track to lean on),
+  with a 3-frame look-alike 40 route frames on at 81-83 (confidence <= 0.55, which the
+  policy ignores); its matches are right from query 95 and confident from 100, where
+  "On route." is said. Nothing in the answers says "on route" earlier.
 * `nordland_detour`: the winter train rejoins at step 180 but the matcher holds a
   look-alike route frame (129-134) from step 150 to 191 with confidence 0.7-0.9; the
   policy says nothing about it (it does not move), and "back on route" comes when the
@@ -204,6 +206,9 @@ The matcher's answers on these walks, as the policy sees them:
   "off route".
 * Where-am-I at the first frame after rejoining still says "Off route." (scored wrong:
   the truth changed one frame earlier).
+* Confidence is now calibrated on Gardens Point: every match with confidence >= 0.7 lies
+  within tolerance (last column), on Nordland 85 %, which is why the policy asks 0.7 of
+  the window solution before it takes a rejoining from it.
 
 ## Defaults (`PolicySettings`, TOML table `[policy]`)
 
