@@ -13,10 +13,10 @@ the route and rejoin it (``benchmarks/guidance_walks.py``, ``docs/guidance.md``)
 from __future__ import annotations
 
 import math
-from functools import cached_property
 from collections import deque
 from dataclasses import dataclass, field, replace
 from enum import Enum
+from functools import cached_property
 
 import numpy as np
 
