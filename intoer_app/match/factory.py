@@ -21,8 +21,5 @@ def make_matcher(kind: str, route_desc: np.ndarray, route_mean: np.ndarray, rout
     frames' recording timestamps, for the flow matchers' time axis (``FlowParams.fill_gaps``)."""
     if kind not in KINDS:
         raise ConfigError(f"matcher: unknown kind {kind!r}, choose one of {', '.join(KINDS)}")
-    args = (route_desc, np.asarray(route_mean, np.float32), np.asarray(route_std, np.float32),
-            params or FlowParams())
-    if kind == "single":
-        return SingleFrameMatcher(*args)
-    return KINDS[kind](*args, route_times=route_times)
+    return KINDS[kind](route_desc, np.asarray(route_mean, np.float32), np.asarray(route_std, np.float32),
+                       params or FlowParams(), route_times=route_times)

@@ -320,14 +320,15 @@ def solve_dp_paces(
         mh, amh = _shift_min(np.minimum(pm + sw, big), free, big)
         hh, ahh = _shift_min(ph, free, big)
         fm = mm <= hm
-        bm[i] = np.minimum(mi_eff[i][None] + np.where(fm, mm, hm), big)
+        into_m = np.where(fm, mm, hm)
+        bm[i] = np.minimum(mi_eff[i][None] + into_m, big)
         col_m[i], was_m_m[i] = np.where(fm, amm, ahm), fm
-        arr_m = np.where(fm, mm, hm)
         fm = mh < hh
-        bh[i] = np.minimum(hi[i][None] + np.where(fm, mh, hh), big)
+        into_h = np.where(fm, mh, hh)
+        bh[i] = np.minimum(hi[i][None] + into_h, big)
         col_h[i], was_m_h[i] = np.where(fm, amh, ahh), fm
         if i == 1:
-            arrival = (np.minimum(arr_m, big), np.minimum(np.where(fm, mh, hh), big))
+            arrival = (np.minimum(into_m, big), np.minimum(into_h, big))
     # winner: the hypothesis with the cheapest path (first on ties), as best_over_paces
     lm, lh = bm[-1].min(axis=1), bh[-1].min(axis=1)
     pbest = int(np.argmin(np.minimum(lm, lh)))

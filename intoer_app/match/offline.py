@@ -15,7 +15,6 @@ from intoer_app.match.base import check_query
 from intoer_app.match.online import confidence_from_dp, prepare_flow_route, solve_window
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
-from intoer_app.match.route_axis import RouteAxis
 from intoer_app.match.similarity import RunningStandardizer, cosine_distance
 
 
@@ -25,16 +24,15 @@ class OfflineFlowMatcher:
     def __init__(self, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
                  params: FlowParams | None = None, route_times: np.ndarray | None = None):
         self.params = params or FlowParams()
-        self.route_z, self.c = prepare_flow_route(route_desc, route_mean, route_std, self.params)
-        self.axis = RouteAxis(len(self.route_z), route_times if self.params.fill_gaps else None)
+        self.route_z, self.c, self.axis, self._hidden = prepare_flow_route(
+            route_desc, route_mean, route_std, self.params, route_times)
         self._mean, self._stdv = route_mean, route_std
         self._std = RunningStandardizer(route_mean, route_std, self.params.prior_frames)
         self._z: list[np.ndarray] = []
 
     def _solve(self, qz: np.ndarray):
         cost = cosine_distance(qz, self.route_z)
-        dp, path = solve_window(self.axis.expand(cost, self.c), self.axis.hidden_costs(self.c),
-                                self.params)
+        dp, path = solve_window(self.axis.expand(cost, self.c), self._hidden, self.params)
         return cost, dp, path
 
     def _answer(self, cost: np.ndarray, i: int, column: int, matched: bool) -> tuple[int | None, float]:
@@ -48,8 +46,8 @@ class OfflineFlowMatcher:
         self._z.append(self._std.push(check_query(desc, self.route_z.shape[1])))
         cost, dp, path = self._solve(np.stack(self._z))
         col, on = int(path.columns[-1]), bool(path.matched[-1])
-        real = self.axis.real if self.axis.has_gaps else None
-        conf = confidence_from_dp(dp, col, on, p.k_plus_1, p.scale, real) if dp is not None else float(on)
+        conf = confidence_from_dp(dp, col, on, p.k_plus_1, p.scale, self.axis.recorded) \
+            if dp is not None else float(on)
         j, sim = self._answer(cost, -1, col, on)
         return MatchResult(len(self._z) - 1, j, conf, sim, int(np.argmin(cost[-1])), float(timestamp))
 

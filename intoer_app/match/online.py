@@ -52,11 +52,15 @@ def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray) -> float:
 
 
 def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
-                       params: FlowParams) -> tuple[np.ndarray, float]:
-    """What every flow matcher starts from: the standardized route and its hidden cost."""
+                       params: FlowParams, route_times: np.ndarray | None = None,
+                       ) -> tuple[np.ndarray, float, RouteAxis, float | np.ndarray]:
+    """What every flow matcher starts from: the standardized route, its hidden cost, its
+    time axis (``params.fill_gaps``) and the graph's per-column hidden costs."""
     r = check_route(route_desc, route_mean, route_std)
     route_z = standardize(r, route_mean, route_std)
-    return route_z, resolve_hidden_cost(params, route_z)
+    c = resolve_hidden_cost(params, route_z)
+    axis = RouteAxis(len(route_z), route_times if params.fill_gaps else None)
+    return route_z, c, axis, axis.hidden_costs(c)
 
 
 def confidence_from_dp(dp: DPResult, column: int, matched: bool, k_plus_1: int, scale: int,
@@ -136,8 +140,8 @@ class OnlineFlowMatcher:
     def __init__(self, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
                  params: FlowParams | None = None, route_times: np.ndarray | None = None):
         self.params = params or FlowParams()
-        self.route_z, self.c = prepare_flow_route(route_desc, route_mean, route_std, self.params)
-        self.axis = RouteAxis(len(self.route_z), route_times if self.params.fill_gaps else None)
+        self.route_z, self.c, self.axis, self._hidden = prepare_flow_route(
+            route_desc, route_mean, route_std, self.params, route_times)
         self._std = RunningStandardizer(route_mean, route_std, self.params.prior_frames)
         self._rows: deque[np.ndarray] = deque(maxlen=self.params.window)
         self._t = 0
@@ -159,11 +163,11 @@ class OnlineFlowMatcher:
             self._start = window_memory(self._arrival, p)
         self._rows.append(self.axis.expand(row, self.c))
         cost = np.stack(self._rows)
-        dp, path = solve_window(cost, self.axis.hidden_costs(self.c), p, self._start)
+        dp, path = solve_window(cost, self._hidden, p, self._start)
         self._arrival = dp.arrival if dp is not None else None
         col, on = int(path.columns[-1]), bool(path.matched[-1])
-        real = self.axis.real if self.axis.has_gaps else None
-        conf = confidence_from_dp(dp, col, on, p.k_plus_1, p.scale, real) if dp is not None else float(on)
+        conf = confidence_from_dp(dp, col, on, p.k_plus_1, p.scale, self.axis.recorded) \
+            if dp is not None else float(on)
         j = self.axis.route_index(col, on)
         if j is not None and conf < p.min_confidence:
             j = None

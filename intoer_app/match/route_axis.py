@@ -28,6 +28,16 @@ MAX_FILL_S = 60.0
 NO_NODE = 10.0  # a cost no path pays (distances are <= 2)
 
 
+def usual_spacing(timestamps) -> float | None:
+    """Median step between consecutive recording times that moved forward (the
+    recording's usual frame spacing), None when no step did."""
+    if timestamps is None:
+        return None
+    dt = np.diff(np.asarray(timestamps, np.float64))
+    dt = dt[dt > 0]
+    return float(np.median(dt)) if dt.size else None
+
+
 class RouteAxis:
     """Maps the graph's columns to route frames (``-1`` = unrecorded)."""
 
@@ -35,6 +45,8 @@ class RouteAxis:
         self.frame_of = self._columns(n_frames, timestamps)
         self.real = self.frame_of >= 0
         self.has_gaps = not bool(self.real.all())
+        # for ``confidence_from_dp``: None when every column is a recorded frame
+        self.recorded = self.real if self.has_gaps else None
 
     @staticmethod
     def _columns(n: int, timestamps: np.ndarray | None) -> np.ndarray:
@@ -45,10 +57,9 @@ class RouteAxis:
         if ts.shape != (n,) or not np.all(np.isfinite(ts)):
             return ident
         dt = np.diff(ts)
-        pos = dt[dt > 0]
-        if pos.size < 2 or np.any(dt < 0):
+        if np.count_nonzero(dt > 0) < 2 or np.any(dt < 0):
             return ident  # no usable clock (all equal, or not in order)
-        usual = float(np.median(pos))
+        usual = usual_spacing(ts)
         fill = np.where(dt >= GAP_FACTOR * usual, np.rint(dt / usual) - 1, 0)
         fill = np.clip(fill, 0, round(MAX_FILL_S / usual)).astype(np.int64)
         if not fill.any():

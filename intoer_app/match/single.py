@@ -21,7 +21,8 @@ NEIGHBOURHOOD = 3
 
 class SingleFrameMatcher:
     def __init__(self, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
-                 params: FlowParams | None = None):
+                 params: FlowParams | None = None, route_times: np.ndarray | None = None):
+        # route_times: unused, a single frame has no motion model to put time into
         self.params = params or FlowParams()
         r = check_route(route_desc, route_mean, route_std)
         self.route_z = standardize(r, route_mean, route_std)

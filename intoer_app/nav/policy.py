@@ -22,6 +22,7 @@ import numpy as np
 
 from intoer_app.errors import ConfigError, RouteFileError
 from intoer_app.match.result import MatchResult
+from intoer_app.match.route_axis import usual_spacing
 from intoer_app.route.model import Landmark
 from intoer_app.speak.cue import Cue, CueKind, Priority
 
@@ -198,11 +199,8 @@ class RouteFacts:
     @cached_property
     def frames_per_second(self) -> float | None:
         """The recording's usual frame rate (median spacing), None without timestamps."""
-        if self.timestamps is None:
-            return None
-        dt = np.diff(np.asarray(self.timestamps, dtype=float))
-        dt = dt[dt > 0]
-        return float(1.0 / np.median(dt)) if dt.size else None
+        spacing = usual_spacing(self.timestamps)
+        return None if spacing is None else 1.0 / spacing
 
     @property
     def length_m(self) -> float | None:
