@@ -8,6 +8,7 @@ import pytest
 from intoer_app.match.flow import (
     best_over_paces,
     integer_costs,
+    lower_step_repeat,
     motion_step_cost,
     solve_dp,
     solve_dp_paces,
@@ -15,8 +16,10 @@ from intoer_app.match.flow import (
 )
 
 
-def brute_force(match_cost, c, k_plus_1, scale=1000, step=None, switch=0.0):
-    """Cheapest cost over every path: start column, per row matched/hidden, steps 0..k."""
+def brute_force(match_cost, c, k_plus_1, scale=1000, step=None, switch=0.0, repeat=None):
+    """Cheapest cost over every path: start column, per row matched/hidden, steps 0..k.
+    ``repeat`` = (lower step, cost): charged when a matched run takes that step twice in
+    a row."""
     mi, hi = integer_costs(match_cost, c, scale)
     t, n = mi.shape
     best = None
@@ -32,18 +35,24 @@ def brute_force(match_cost, c, k_plus_1, scale=1000, step=None, switch=0.0):
                         cost += int(round(step[s] * scale))
                     if states[i] != states[i + 1]:
                         cost += int(round(switch * scale))
+                    if (repeat is not None and i and s == repeat[0] == steps[i - 1]
+                            and states[i - 1] and states[i] and states[i + 1]):
+                        cost += int(round(repeat[1] * scale))
                 best = cost if best is None else min(best, cost)
     return best
 
 
-def brute_force_path_cost(path, match_cost, c, step, switch, scale=1000):
+def brute_force_path_cost(path, match_cost, c, step, switch, scale=1000, repeat=None):
     mi, hi = integer_costs(match_cost, c, scale)
     rows = path.rows()
     cost = sum(int(mi[i, j]) if m else int(hi[i, j]) for i, (j, m) in enumerate(rows))
-    for (j0, m0), (j1, m1) in zip(rows, rows[1:]):
+    for i, ((j0, m0), (j1, m1)) in enumerate(zip(rows, rows[1:])):
         assert 0 <= j1 - j0 < len(step)
         cost += int(round(step[j1 - j0] * scale)) if (m0 and m1) else 0
         cost += int(round(switch * scale)) if m0 != m1 else 0
+        if repeat is not None and i and m0 and m1 and rows[i - 1][1] \
+                and j1 - j0 == j0 - rows[i - 1][0] == repeat[0]:
+            cost += int(round(repeat[1] * scale))
     return cost
 
 
@@ -127,3 +136,43 @@ def test_vectorized_multi_pace_dp_equals_one_dp_per_pace():
     cost = rng.random((4, 6))
     assert solve_dp_paces(cost, 0.5, 3, 1000, [motion_step_cost(3, 0.15)], 0.1).path.cost == brute_force(
         cost, 0.5, 3, step=motion_step_cost(3, 0.15), switch=0.1)
+
+
+def test_repeating_the_lower_step_costs_the_same_in_dp_ortools_and_brute_force():
+    """The third node kind of ``lower_step_repeat``: DP, OR-Tools and enumeration agree."""
+    rng = np.random.default_rng(21)
+    for pace, k1 in ((0.5, 3), (1.5, 3), (0.5, 4)):
+        step, rep = motion_step_cost(k1, 0.2, pace), lower_step_repeat(0.2, pace)
+        for _ in range(6):
+            t, n = int(rng.integers(2, 6)), int(rng.integers(3, 7))
+            cost = rng.random((t, n)) * 1.2
+            best = brute_force(cost, 0.7, k1, step=step, switch=0.1, repeat=rep)
+            dp = solve_dp_paces(cost, 0.7, k1, 1000, [step], 0.1, None, None, [rep]).path
+            ot = solve_ortools(cost, 0.7, k1, 1, 1000, step, 0.1, None, rep)
+            assert dp.cost == ot.cost == best
+            assert brute_force_path_cost(dp, cost, 0.7, step, 0.1, repeat=rep) == best
+    assert lower_step_repeat(0.2, 1.0) is None and lower_step_repeat(0.2, 0.5) == (0, 0.2)
+
+
+def test_no_pace_hypothesis_lets_a_path_stand_still_for_free():
+    """A look-alike frame that fits 24 frames in a row must not out-argue a walker who
+    was off route and then rejoins at the recorded pace (Nordland: the pace-0.5 track sat
+    on one summer frame for 40 winter steps while both its steps were free). A walk at
+    half the pace (every frame twice) is still explained at pace 0.5 for free."""
+    from intoer_app.match.online import solve_window
+    from intoer_app.match.params import FlowParams
+
+    p = FlowParams()
+    t, n, c = 30, 40, 0.93
+    cost = np.ones((t, n))
+    cost[:, 29] = 0.80  # the look-alike, all window long
+    for i in range(24, t):
+        cost[i, 20 + i - 24] = 0.60  # the walker back on the route from row 24
+    for solver in ("dp", "ortools"):
+        _, path = solve_window(cost, c, p.with_(solver=solver))
+        assert path.rows()[-1] == (25, True)
+        assert not path.matched[:20].any()
+    half = np.ones((t, n))
+    half[np.arange(t), 5 + np.arange(t) // 2] = 0.85
+    _, path = solve_window(half, c, p)
+    assert path.matched.all() and path.cost == int(round(0.85 * 1000)) * t

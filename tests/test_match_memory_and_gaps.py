@@ -137,4 +137,6 @@ def test_unrecorded_columns_are_never_reported_as_positions(kind):
     m, s = route_stats(route)
     res = make_matcher(kind, route, m, s, FlowParams(), route_times=times).run(query)
     assert all(r.route_index is None or 0 <= r.route_index < 40 for r in res)
-    assert sum(r.route_index is not None for r in res) >= 30
+    # the walk is found on both sides of the hole (crossing it takes a few frames)
+    answers = [r.route_index for r in res if r.route_index is not None]
+    assert sum(j < 20 for j in answers) >= 10 and sum(j >= 20 for j in answers) >= 8

@@ -28,6 +28,9 @@ class FlowParams:
         to the route should move along it at about the recording's pace. Hidden (off-route)
         stretches move freely. On every public set it removed most near-miss errors
         (index off by 3-5) and spurious matches that stall on one look-alike frame.
+        A half-integer pace alternates its two neighbouring steps for free but pays
+        the full penalty each time it repeats the lower one (``step_repeats``), so
+        standing still on a look-alike frame is free under no hypothesis.
     ``paces``: the walk's pace relative to the recording is unknown (the user may walk
         slower, or the camera run at another frame rate), so each window is solved once
         per pace hypothesis (route frames per query frame) with the motion prior centred
@@ -119,6 +122,13 @@ class FlowParams:
         from intoer_app.match.flow import motion_step_cost
 
         return [motion_step_cost(self.k_plus_1, self.step_penalty, v) for v in self.paces]
+
+    def step_repeats(self) -> list[tuple[int, float] | None]:
+        """Per pace hypothesis, its lower step and the cost of repeating it, or None
+        (``flow.lower_step_repeat``: standing still is free under no hypothesis)."""
+        from intoer_app.match.flow import lower_step_repeat
+
+        return [lower_step_repeat(self.step_penalty, v) for v in self.paces]
 
     def with_(self, **changes: object) -> "FlowParams":
         """A copy with some fields changed (validated again)."""
