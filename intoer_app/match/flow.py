@@ -26,6 +26,9 @@ Two optional edge costs extend the paper's graph (both 0 reproduces it exactly):
 motion prior ``step_cost[s]`` on matching->matching edges that advance s frames, and a
 ``switch_cost`` on edges between a matching and a hidden node. A matching node is then
 dominated, and left out, only when its cost is >= hidden cost + 2 x switch cost.
+A third, optional extension (``lower_step_repeat``) charges a half-integer pace for
+repeating its lower step; it adds a node kind per pair, "matched, arrived by the lower
+step", so that the charge depends only on the edge taken.
 
 For f == 1 the min-cost flow is a shortest path in a DAG; ``solve_dp`` computes that same
 optimum by dynamic programming (used for speed, for confidence margins, and as a check).
@@ -333,7 +336,8 @@ def solve_dp_paces(
     repeats: list[tuple[int, float] | None] | None = None,
 ) -> DPResult:
     """``best_over_paces`` of ``solve_dp`` for every step-cost hypothesis, computed in one
-    vectorized pass (same integer arithmetic, same tie rules; tests check equality).
+    vectorized pass (same integer arithmetic, same tie rules; tests check equality
+    without ``repeats``, and against OR-Tools and enumeration with them).
 
     ``start``: integer (P, n) costs of arriving at the first row's matching and hidden
     nodes, per hypothesis (a window that slid on starts where the previous one said the
