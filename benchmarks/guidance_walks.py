@@ -187,7 +187,7 @@ class WalkResult:
     facts: object = None  # the RouteFacts the policy saw
 
 
-def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path) -> WalkResult:
+def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path, params=None) -> WalkResult:
     t0 = time.perf_counter()
     kept = route_frames(w)
     gt = ground_truth(w, kept)
@@ -195,7 +195,7 @@ def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path) -> WalkResul
     route_path = tmp / f"{w.name}.sqlite"
     record_route(seq_frames(w.route_dir, kept), embedder, route_path, landmarks=lms,
                  name=w.name, camera=f"folder:{w.route_dir}")
-    pipe = build_pipeline(route_path, embedder=embedder, policy=settings)
+    pipe = build_pipeline(route_path, embedder=embedder, policy=settings, params=params)
     policy = pipe.core.policy
     qseq = list(range(*w.seg))
     state: list[str] = []
@@ -489,6 +489,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json", type=Path, default=Path("/tmp/intoer_guidance.json"))
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="override a PolicySettings field (for studies, not for docs)")
+    ap.add_argument("--match", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a FlowParams field (for studies, not for docs)")
     a = ap.parse_args(argv)
     if not GP.is_dir():
         print(f"skip: datasets not found at {DATA}", file=sys.stderr)
@@ -500,12 +502,19 @@ def main(argv=None) -> int:
         k, _, v = kv.partition("=")
         overrides[k] = type(getattr(PolicySettings(), k))(v)
     settings = PolicySettings(**overrides)
+    from intoer_app.match.params import FlowParams
+
+    match_overrides = {}
+    for kv in a.match:
+        k, _, v = kv.partition("=")
+        match_overrides[k] = type(getattr(FlowParams(), k))(v)
+    params = FlowParams(**match_overrides)
     emb = CachedEmbedder(Embedder())
     chosen = [w for w in walks() if not a.only or w.name in a.only.split(",")]
     results = []
     with tempfile.TemporaryDirectory(prefix="intoer_guidance_") as td:
         for w in chosen:
-            r = run_one(w, emb, settings, Path(td))
+            r = run_one(w, emb, settings, Path(td), params)
             results.append(r)
             print(f"{w.name}: {r.seconds:.0f} s, position {_pct(r.scores['position'])}, "
                   f"off {r.scores['off_delay']}, back {r.scores['back_delay']}", file=sys.stderr,
@@ -530,7 +539,7 @@ def main(argv=None) -> int:
                                   for r in results}, indent=1, default=str))
     sw = sweep_table(sweep(results, settings))
     print("\n" + sw)
-    if not a.no_docs and not overrides:
+    if not a.no_docs and not overrides and not match_overrides:
         write_docs(results, tab, tot, settings, sw)
     return 0
 

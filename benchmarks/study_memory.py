@@ -66,7 +66,8 @@ def paces(emb: Embedder) -> None:
     walks = {"2x": list(range(0, 200, 2)), "1x": list(range(200)), "0.5x": [i // 2 for i in range(400)]}
     settings = {"memory 0 (before)": FlowParams(window_memory=0.0),
                 "memory 3, pace switch 0.75": FlowParams(pace_switch_cost=0.75),
-                "memory 3, pace switch 1.5 (shipped)": FlowParams()}
+                "memory 3, pace switch 1.5 (shipped)": FlowParams(),
+                "shipped + lower_step_repeat 1 (study h)": FlowParams(lower_step_repeat=1.0)}
     print("| query | walk | " + " | ".join(settings) + " |")
     print("|---|---|" + "---|" * len(settings))
     for q in ("day_right", "night_right"):

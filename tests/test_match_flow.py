@@ -152,22 +152,24 @@ def test_repeating_the_lower_step_costs_the_same_in_dp_ortools_and_brute_force()
             assert dp.cost == ot.cost == best
             assert brute_force_path_cost(dp, cost, 0.7, step, 0.1, repeat=rep) == best
     assert lower_step_repeat(0.2, 1.0) is None and lower_step_repeat(0.2, 0.5) == (0, 0.2)
+    assert lower_step_repeat(0.2, 0.5, 0.0) is None
 
 
-def test_no_pace_hypothesis_lets_a_path_stand_still_for_free():
-    """A look-alike frame that fits 24 frames in a row must not out-argue a walker who
-    was off route and then rejoins at the recorded pace (Nordland: the pace-0.5 track sat
-    on one summer frame for 40 winter steps while both its steps were free). A walk at
+def test_charging_repeats_stops_a_stand_still_on_a_look_alike():
+    """With ``lower_step_repeat`` = 1, a look-alike frame that fits 24 frames in a row no
+    longer out-argues a walker who was off route and rejoins at the recorded pace
+    (Nordland: the pace-0.5 track sat on one summer frame for 40 winter steps). A walk at
     half the pace (every frame twice) is still explained at pace 0.5 for free."""
     from intoer_app.match.online import solve_window
     from intoer_app.match.params import FlowParams
 
-    p = FlowParams()
     t, n, c = 30, 40, 0.93
     cost = np.ones((t, n))
     cost[:, 29] = 0.80  # the look-alike, all window long
     for i in range(24, t):
         cost[i, 20 + i - 24] = 0.60  # the walker back on the route from row 24
+    assert solve_window(cost, c, FlowParams())[1].rows()[-1] == (29, True)  # shipped: free
+    p = FlowParams(lower_step_repeat=1.0)
     for solver in ("dp", "ortools"):
         _, path = solve_window(cost, c, p.with_(solver=solver))
         assert path.rows()[-1] == (25, True)
@@ -176,3 +178,23 @@ def test_no_pace_hypothesis_lets_a_path_stand_still_for_free():
     half[np.arange(t), 5 + np.arange(t) // 2] = 0.85
     _, path = solve_window(half, c, p)
     assert path.matched.all() and path.cost == int(round(0.85 * 1000)) * t
+
+
+def test_a_pedestrian_stop_stays_put_with_the_shipped_motion_prior():
+    """Why repeats are free by default: a walker who stops for 6 frames at route frame 15
+    (its frames match it best, the next frames only a little worse) is answered at 15
+    through the stop; charging repeats makes the path walk on at pace 0.5 instead."""
+    from intoer_app.match.online import solve_window
+    from intoer_app.match.params import FlowParams
+
+    t, n = 24, 40
+    cols = np.r_[np.arange(18) - 2, [15] * 6]  # walking at the recorded pace, then a stop
+    cols[:3] = [0, 0, 0]
+    cost = np.full((t, n), 1.0)
+    for i, j in enumerate(cols):
+        cost[i, max(j - 3, 0):j + 4] = 0.75  # neighbours of the true frame look alike
+        cost[i, j] = 0.60
+    stop = solve_window(cost, 0.93, FlowParams())[1]
+    assert list(stop.columns[-6:]) == [15] * 6 and stop.matched.all()
+    drift = solve_window(cost, 0.93, FlowParams(lower_step_repeat=1.0))[1]
+    assert drift.columns[-1] > 15

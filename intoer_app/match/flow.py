@@ -26,9 +26,9 @@ Two optional edge costs extend the paper's graph (both 0 reproduces it exactly):
 motion prior ``step_cost[s]`` on matching->matching edges that advance s frames, and a
 ``switch_cost`` on edges between a matching and a hidden node. A matching node is then
 dominated, and left out, only when its cost is >= hidden cost + 2 x switch cost.
-A third, optional extension (``lower_step_repeat``) charges a half-integer pace for
-repeating its lower step; it adds a node kind per pair, "matched, arrived by the lower
-step", so that the charge depends only on the edge taken.
+A third, optional extension (``lower_step_repeat``, off by default) charges a
+half-integer pace for repeating its lower step; it adds a node kind per pair, "matched,
+arrived by the lower step", so that the charge depends only on the edge taken.
 
 For f == 1 the min-cost flow is a shortest path in a DAG; ``solve_dp`` computes that same
 optimum by dynamic programming (used for speed, for confidence margins, and as a check).
@@ -90,17 +90,20 @@ def motion_step_cost(k_plus_1: int, penalty: float, pace: float = 1.0) -> np.nda
     return penalty * (d - d.min())
 
 
-def lower_step_repeat(penalty: float, pace: float) -> tuple[int, float] | None:
-    """For a half-integer pace: (its lower step, the extra cost of taking it twice in a
-    row), else None. Alternating 0, 1, 0, 1 is how a walk at half the recorded pace
-    looks and stays free; 0, 0, 0 is standing still, and each repeat costs the full
-    ``penalty``, what standing still costs under pace 1. With repeats free the pace-0.5
-    track sat on one look-alike summer frame for 40 Nordland winter steps at no cost;
-    at half the penalty it still sat there for 26 (the look-alike beat ``c`` by 0.13 a
-    frame) and then "walked" on along look-alike frames; charging the lower step
-    itself instead broke walks at 0.5x (Gardens Point night F1 0.64 -> 0.12)."""
+def lower_step_repeat(penalty: float, pace: float, factor: float = 1.0) -> tuple[int, float] | None:
+    """For a half-integer pace: (its lower step, ``factor * penalty``, the extra cost of
+    taking it twice in a row), else None (or when ``factor`` is 0).
+
+    Alternating 0, 1, 0, 1 is how a walk at half the recorded pace looks and stays free;
+    0, 0, 0 is standing still, free under pace 0.5 unless this charges it. Charging it
+    (``FlowParams.lower_step_repeat`` = 1) stopped the pace-0.5 track sitting on one
+    look-alike summer frame through a featureless Nordland winter stretch, but made a
+    pedestrian's real stop drift on at pace 0.5 (docs/accuracy.md, study (h)): off by
+    default."""
     lower = int(np.floor(pace))
-    return (lower, float(penalty)) if pace - lower == 0.5 else None
+    if pace - lower != 0.5 or factor <= 0:
+        return None
+    return lower, float(factor * penalty)
 
 
 def best_over_paces(results: list["DPResult"], offsets: list[int] | None = None) -> "DPResult":
@@ -367,11 +370,15 @@ def solve_dp_paces(
     sc_low = sc[with_l, low[with_l]][:, None] if with_l.size else None
     mi_eff = np.where(mi < hi + 2 * sw, mi, big)
     shape = (t, npace, n)
-    bm, bl, bh = np.empty(shape, np.int64), np.full(shape, big, np.int64), np.empty(shape, np.int64)
+    bm, bh = np.empty(shape, np.int64), np.empty(shape, np.int64)
     # back-pointers: previous column, and whether the previous node was a matching one
     # (M or L: the cheaper of the two there, found when tracing back); L came from L?
-    col_m, col_h, col_l = (np.zeros(shape, np.int64) for _ in range(3))
-    was_m_m, was_m_h, was_l_l = (np.zeros(shape, bool) for _ in range(3))
+    col_m, col_h = np.empty(shape, np.int64), np.empty(shape, np.int64)
+    was_m_m, was_m_h = np.empty(shape, bool), np.empty(shape, bool)
+    bl = col_l = was_l_l = None  # the L state, only when some hypothesis has a repeat rule
+    if with_l.size:
+        bl = np.full(shape, big, np.int64)
+        col_l, was_l_l = np.zeros(shape, np.int64), np.zeros(shape, bool)
     if start is None:
         bm[0], bh[0] = mi_eff[0][None] + off, hi[0][None] + off
     else:
@@ -379,8 +386,9 @@ def solve_dp_paces(
         bh[0] = np.minimum(hi[0][None] + start[1], big)
     arrival = None
     for i in range(1, t):
-        pm, pl, ph = bm[i - 1], bl[i - 1], bh[i - 1]
-        pml = np.minimum(pm, pl) if with_l.size else pm
+        pm, ph = bm[i - 1], bh[i - 1]
+        pl = bl[i - 1] if bl is not None else None
+        pml = np.minimum(pm, pl) if pl is not None else pm
         mm, amm = _shift_min(pml, sc_m, big)
         hm, ahm = _shift_min(np.minimum(ph + sw, big), free, big)
         fm = mm <= hm
@@ -388,7 +396,7 @@ def solve_dp_paces(
         bm[i] = np.minimum(mi_eff[i][None] + into_m, big)
         col_m[i], was_m_m[i] = np.where(fm, amm, ahm), fm
         into_l = None
-        if with_l.size:
+        if pl is not None:
             lm, ll = _shifted(pm[with_l], low[with_l], big), _shifted(pl[with_l], low[with_l], big)
             lm, ll = np.minimum(lm + sc_low, big), np.minimum(ll + sc_low + rep[with_l][:, None], big)
             fl = ll < lm
@@ -407,7 +415,7 @@ def solve_dp_paces(
             if into_l is not None:
                 am[with_l] = np.minimum(am[with_l], into_l)
             arrival = (np.minimum(am, big), np.minimum(into_h, big))
-    bml = np.minimum(bm, bl)
+    bml = np.minimum(bm, bl) if bl is not None else bm
     # winner: the hypothesis with the cheapest path (first on ties), as best_over_paces
     lm_, lh_ = bml[-1].min(axis=1), bh[-1].min(axis=1)
     pbest = int(np.argmin(np.minimum(lm_, lh_)))
@@ -420,7 +428,7 @@ def solve_dp_paces(
 
     def matching_state(i: int, j: int) -> int:
         """0 = M, 1 = L: the cheaper matching node at (i, j) (M on ties, as the forward pass)."""
-        return 1 if bl[i, pbest, j] < bm[i, pbest, j] else 0
+        return 1 if bl is not None and bl[i, pbest, j] < bm[i, pbest, j] else 0
 
     state = matching_state(t - 1, j) if matched_end else 2
     cols, matched = np.empty(t, np.int64), np.empty(t, bool)

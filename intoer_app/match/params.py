@@ -28,9 +28,14 @@ class FlowParams:
         to the route should move along it at about the recording's pace. Hidden (off-route)
         stretches move freely. On every public set it removed most near-miss errors
         (index off by 3-5) and spurious matches that stall on one look-alike frame.
-        A half-integer pace alternates its two neighbouring steps for free but pays
-        the full penalty each time it repeats the lower one (``step_repeats``), so
-        standing still on a look-alike frame is free under no hypothesis.
+        A half-integer pace alternates its two neighbouring steps for free, and so
+        pace 0.5 may also stand still for free: that is how a pedestrian's stop (at a
+        crossing, say) stays in place.
+    ``lower_step_repeat``: extra cost, in units of ``step_penalty``, each time a
+        half-integer pace repeats its lower step (0 = free, shipped). 1 makes standing
+        still cost the same under every hypothesis: Nordland with look-alike winter
+        stretches F1 0.977 -> 0.985, but a pedestrian's 5-frame stop then drifts on at
+        pace 0.5, 3 frames ahead (docs/accuracy.md, study (h)).
     ``paces``: the walk's pace relative to the recording is unknown (the user may walk
         slower, or the camera run at another frame rate), so each window is solved once
         per pace hypothesis (route frames per query frame) with the motion prior centred
@@ -90,6 +95,7 @@ class FlowParams:
     fill_gaps: bool = True
     window_memory: float = 3.0
     pace_switch_cost: float = 1.5
+    lower_step_repeat: float = 0.0
 
     def __post_init__(self) -> None:
         if self.k_plus_1 < 1:
@@ -104,6 +110,8 @@ class FlowParams:
             raise ConfigError(f"match params: f must be >= 1, got {self.f}")
         if self.window < 1:
             raise ConfigError(f"match params: window must be >= 1, got {self.window}")
+        if self.lower_step_repeat < 0:
+            raise ConfigError(f"match params: lower_step_repeat must be >= 0, got {self.lower_step_repeat}")
         if self.window_memory < 0 or self.pace_switch_cost < 0:
             raise ConfigError("match params: window_memory and pace_switch_cost must be >= 0")
         if self.prior_frames < 0:
@@ -125,10 +133,10 @@ class FlowParams:
 
     def step_repeats(self) -> list[tuple[int, float] | None]:
         """Per pace hypothesis, its lower step and the cost of repeating it, or None
-        (``flow.lower_step_repeat``: standing still is free under no hypothesis)."""
+        (``flow.lower_step_repeat``; all None with the shipped ``lower_step_repeat`` 0)."""
         from intoer_app.match.flow import lower_step_repeat
 
-        return [lower_step_repeat(self.step_penalty, v) for v in self.paces]
+        return [lower_step_repeat(self.step_penalty, v, self.lower_step_repeat) for v in self.paces]
 
     def with_(self, **changes: object) -> "FlowParams":
         """A copy with some fields changed (validated again)."""
