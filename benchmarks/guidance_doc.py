@@ -131,19 +131,39 @@ position, red/green vertical lines = "off route"/"back on route" cues, cyan line
 landmarks): `docs/img/guidance_gp_detour_day.png`, `guidance_gp_detour_night.png`,
 `guidance_gp_offroute_night.png`, `guidance_gp_first_third_night.png`.
 
-## What changed in this round, and what each part bought
+## What changed in the last two rounds, and what each part bought
 
 Replayed through the policy (it is pure, so a replay is exactly what the pipeline says)
 on the recorded matcher answers of each version; same 12 walks, same scoring.
 
 | matcher | policy | position claims correct | landmark cues correct | off route within 5 f (slowest) | back on route within 10 f (slowest) | false off route |
 |---|---|---|---|---|---|---|
-| free-start window (the previous round) | previous round | 194/214 (91 %) | 79/82 | 2/6 (34) | 1/8 (35) | 2 |
-| free-start window | this round | 196/211 (93 %) | 79/82 | 3/6 (31) | 2/8 (35) | 3 |
-| window memory + route time axis | previous round's settings | 206/212 (97 %) | 82/82 | 5/6 (6) | 4/8 (36) | 1 |
-| window memory + route time axis | this round | see "Results" | | | | |
+| free-start window (two rounds ago) | two rounds ago | 194/214 (91 %) | 79/82 | 2/6 (34) | 1/8 (35) | 2 |
+| free-start window | last round | 196/211 (93 %) | 79/82 | 3/6 (31) | 2/8 (35) | 3 |
+| window memory + route time axis (last round) | two rounds ago | 206/212 (97 %) | 82/82 | 5/6 (6) | 4/8 (36) | 1 |
+| window memory + route time axis (last round) | last round | 209/209 (100 %) | 81/81 | 6/6 (5) | 6/8 (36) | 1 |
+| + repeated views are not new evidence (this round) | last round | see "Results" | | | | |
 
-**The matcher** (`intoer_app/match/`, details in `docs/accuracy.md`, study (g)):
+**This round: a view that stands still is not new evidence** (`FlowParams.still_cosine`,
+`match/similarity.py: novelty`, `docs/accuracy.md` study (h)). On `nordland_detour` the
+winter train crosses a featureless stretch: 26 consecutive winter frames alike to cosine
+0.97-0.99, all nearest to one summer frame (d = 0.80 against c = 0.93). Counted as 26
+independent looks, they "proved" that frame: the matcher held it for 40 steps with
+confidence 0.7-0.9 and let go 11 frames after the train was back on the route. Now a
+frame that repeats the view before it counts less (not at all when identical): its
+distances move towards `c`, and standing still is free for it under every pace
+hypothesis (a walker whose view does not change is most likely waiting, at a crossing
+say; walking on at the hypothesis' pace stays free too). `nordland_detour`: matcher
+precision 0.84 -> 1.00, "back on route" 15 -> 5 frames after rejoining; the demo walk's
+5-frame stop is still held in place (matcher precision 0.982, unchanged). Nothing on
+Gardens Point or the corridor changes: their walking frames are alike to at most 0.79.
+Charging the pace-0.5 hypothesis for standing still instead (`lower_step_repeat` = 1)
+fixed the same walk but made a real stop creep ahead (demo precision 0.938): not
+shipped.
+
+**The last round:**
+
+*The matcher* (`intoer_app/match/`, details in `docs/accuracy.md`, study (g)):
 
 * *The window remembers.* The paper's sliding window starts every frame from scratch:
   any route frame may begin the 30-frame explanation for free. On the night detour that
@@ -169,7 +189,7 @@ on the recorded matcher answers of each version; same 12 walks, same scoring.
   answers for the last 10 frames; when the walker rejoins, it already shows the
   rejoining several frames back.
 
-**The policy**:
+*The policy*:
 
 * `path_evidence` (new): a rejoining run may be taken from `MatchResult.recent` when the
   newest answer has `path_min_confidence` = 0.7 (with 0.5 look-alike stretches at the
@@ -201,29 +221,24 @@ The matcher's answers on these walks, as the policy sees them:
   the true route frames beat the hidden cost by 0.00-0.06 a frame (less than the switch
   cost over a few frames), and from 90 the window's solution holds the right track but
   with confidence 0.12-0.23, because the look-alike track 40 frames on costs nearly as
-  much. Tried and not kept: a route-start prior (joining at the first 10 route frames
+  much. Tried this round and not kept: a route-start prior (joining at the first 10 route frames
   without the switch cost: 36 -> 13 frames, but the day walk sees look-alikes of the
   route's start before it gets there and heard 4 wrong position claims) and a hidden
   cost per query frame from the spread of its own row (night rows scatter less than the
   route's day frames, 0.028 against 0.038: 36 -> 30 frames, with 2 wrong claims
   elsewhere). This is the descriptor's limit at night, not something the policy can see.
-* `nordland_detour`: the winter train rejoins at step 180 but the matcher holds a
-  look-alike route frame (129-134) from step 150 to 191 with confidence 0.7-0.9; the
-  policy says nothing about it (it does not move), and "back on route" comes when the
-  matcher lets go, 15 frames after rejoining. The hold is the pace-0.5 hypothesis
-  standing still for free through a featureless winter stretch (consecutive winter frames
-  alike to cosine 0.98). Charging that stand-still (`FlowParams.lower_step_repeat` = 1,
-  docs/accuracy.md study (h)) answers the rejoining from step 180 and gives 210/210
-  position claims and 7/8 here, but makes a pedestrian's stop creep ahead at pace 0.5
-  (the demo walk's 5-frame stop: matcher precision 0.98 -> 0.94), so it is not shipped:
-  a walker waiting at a crossing must not hear a landmark "reached" early. Earlier in the same walk the matcher rejects
-  13 on-route frames in a row (steps 19-31, confidence 0.5-0.8 for "off"): one false
-  "off route".
+* `nordland_detour`: the matcher rejects 10 on-route frames in a row (steps 22-31,
+  confidence up to 0.7 for "off"; the winter frames from step 18 on all have summer
+  frame 39 as nearest neighbour, nowhere near the truth, then scattered ones): one false
+  "off route". Since
+  this round the rejoining at step 180 is matched from step 180 on, and "back on route"
+  follows after `back_on_frames`.
 * Where-am-I at the first frame after rejoining still says "Off route." (scored wrong:
   the truth changed one frame earlier).
-* Confidence is now calibrated on Gardens Point: every match with confidence >= 0.7 lies
-  within tolerance (last column), on Nordland 85 %, which is why the policy asks 0.7 of
-  the window solution before it takes a rejoining from it.
+* Confidence is calibrated: on every walk but the corridor's, every match with
+  confidence >= 0.7 lies within tolerance (last column; on Nordland it was 85 % before
+  this round), which is why the policy asks 0.7 of the window solution before it takes a
+  rejoining from it.
 
 ## Defaults (`PolicySettings`, TOML table `[policy]`)
 

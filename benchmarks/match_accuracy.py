@@ -102,6 +102,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--solver", default=None, choices=["ortools", "dp"])
     ap.add_argument("--lower-step-repeat", type=float, default=None,
                     help="FlowParams.lower_step_repeat (study (h); shipped 0)")
+    ap.add_argument("--still-cosine", type=float, default=None,
+                    help="FlowParams.still_cosine (study (h); 1 = every frame counts)")
     a = ap.parse_args(argv)
     if not DATA.is_dir():
         print(f"datasets not found at {DATA}; nothing to measure", file=sys.stderr)
@@ -115,6 +117,8 @@ def main(argv: list[str] | None = None) -> int:
         params = params.with_(solver=a.solver)
     if a.lower_step_repeat is not None:
         params = params.with_(lower_step_repeat=a.lower_step_repeat)
+    if a.still_cosine is not None:
+        params = params.with_(still_cosine=a.still_cosine)
     emb = Embedder()
     print(f"kind={a.kind} params={params} model={emb.manifest_sha256[:12]}")
     print(f"{'pair':10s} {'N':>5s} {'c':>6s} {'P':>6s} {'R':>6s} {'F1':>6s} {'R@1':>6s} {'maxF1':>6s} {'P@R.8':>6s} {'conf':>5s} {'ms/q':>7s}  target")

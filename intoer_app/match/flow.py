@@ -71,13 +71,21 @@ def integer_costs(
 
 
 def _step_costs(step_cost: np.ndarray | None, k_plus_1: int, scale: int) -> np.ndarray:
-    """Integer per-step edge costs, length k+1 (zeros when none are given)."""
+    """Integer per-step edge costs, length k+1 (zeros when none are given), or one such
+    row per query row (T, k+1): the cost of the steps that lead *into* that row."""
     if step_cost is None:
         return np.zeros(k_plus_1, np.int64)
     sc = np.asarray(step_cost, np.float64)
-    if sc.shape != (k_plus_1,):
-        raise FlowError(f"flow graph: step_cost needs {k_plus_1} values, got shape {sc.shape}")
+    if sc.shape[-1:] != (k_plus_1,) or sc.ndim > 2:
+        raise FlowError(f"flow graph: step_cost needs {k_plus_1} values per row, got shape {sc.shape}")
     return np.rint(sc * scale).astype(np.int64)
+
+
+def _per_row(sc: np.ndarray, t: int) -> np.ndarray:
+    """(K,) or (T, K) integer step costs -> (T, K)."""
+    if sc.ndim == 2 and sc.shape[0] != t:
+        raise FlowError(f"flow graph: step_cost has {sc.shape[0]} rows for {t} query rows")
+    return np.broadcast_to(sc, (t, sc.shape[-1]))
 
 
 def motion_step_cost(k_plus_1: int, penalty: float, pace: float = 1.0) -> np.ndarray:
@@ -163,6 +171,7 @@ def solve_ortools(
     if t == 0 or n == 0:
         raise FlowError("flow graph: empty cost matrix")
     low, rep = (-1, 0) if repeat is None else (int(repeat[0]), int(round(repeat[1] * scale)))
+    sc = _per_row(sc, t)
     shift = np.minimum(mi.min(axis=1), hi.min(axis=1))[:, None]
     mc, hc = mi - shift, hi - shift
     keep = mi < hi + 2 * sw
@@ -197,7 +206,8 @@ def solve_ortools(
         for k, src in enumerate(matching):
             add(src[:-1, a].ravel()[sel], dst_h.ravel()[sel], 1, hcs[sel] + sw)
             extra = rep if (s == low and k == 1) else 0
-            add(src[:-1, a].ravel()[both], dst_m[1:, b].ravel()[both], 1, mcs[both] + sc[s] + extra)
+            step = np.repeat(sc[1:, s], n - s)  # the step's cost into each row, per edge
+            add(src[:-1, a].ravel()[both], dst_m[1:, b].ravel()[both], 1, mcs[both] + step[both] + extra)
     add(hid[-1], np.ones(n, np.int64), 1, np.zeros(n, np.int64))
     kl = np.flatnonzero(keep[-1])
     for src in matching:
@@ -228,7 +238,7 @@ def solve_ortools(
     total = int(np.where(matched, mi[np.arange(t), columns], hi[np.arange(t), columns]).sum())
     if f == 1:
         both = matched[:-1] & matched[1:]
-        total += int(sc[np.diff(columns)][both].sum()) + sw * int((matched[:-1] != matched[1:]).sum())
+        total += int(sc[np.arange(1, t), np.diff(columns)][both].sum()) + sw * int((matched[:-1] != matched[1:]).sum())
         total += int(st_m[columns[0]] if matched[0] else st_h[columns[0]])
         if low >= 0:
             total += rep * _repeat_count(columns, matched, low)
@@ -352,10 +362,11 @@ def solve_dp_paces(
     t, n = mi.shape
     if t == 0 or n == 0:
         raise FlowError("flow graph: empty cost matrix")
-    sc = np.stack([_step_costs(x, k_plus_1, scale) for x in step_costs])  # (P, K)
-    npace = sc.shape[0]
+    # (T, P, K): the steps' costs into each row, per hypothesis (one row each, or per row)
+    sc = np.stack([_per_row(_step_costs(x, k_plus_1, scale), t) for x in step_costs], axis=1)
+    npace = sc.shape[1]
     big = np.iinfo(np.int64).max // 4
-    free = np.zeros_like(sc)
+    free = np.zeros_like(sc[0])
     sw = int(round(switch_cost * scale))
     off = np.asarray(offsets if offsets is not None else [0] * npace, np.int64)[:, None]
     # steps into "M": any step but a hypothesis' lower one; into "L": the lower one
@@ -363,11 +374,11 @@ def solve_dp_paces(
     sc_m = sc.copy()
     low, rep = np.full(npace, -1, np.int64), np.zeros(npace, np.int64)
     for p, r in enumerate(repeats or []):
-        if r is not None and 0 <= r[0] < sc.shape[1]:
+        if r is not None and 0 <= r[0] < sc.shape[2]:
             low[p], rep[p] = r[0], int(round(r[1] * scale))
-            sc_m[p, r[0]] = big
+            sc_m[:, p, r[0]] = big
     with_l = np.flatnonzero(low >= 0)
-    sc_low = sc[with_l, low[with_l]][:, None] if with_l.size else None
+    sc_low = sc[:, with_l, low[with_l]][:, :, None] if with_l.size else None  # (T, L, 1)
     mi_eff = np.where(mi < hi + 2 * sw, mi, big)
     shape = (t, npace, n)
     bm, bh = np.empty(shape, np.int64), np.empty(shape, np.int64)
@@ -389,7 +400,7 @@ def solve_dp_paces(
         pm, ph = bm[i - 1], bh[i - 1]
         pl = bl[i - 1] if bl is not None else None
         pml = np.minimum(pm, pl) if pl is not None else pm
-        mm, amm = _shift_min(pml, sc_m, big)
+        mm, amm = _shift_min(pml, sc_m[i], big)
         hm, ahm = _shift_min(np.minimum(ph + sw, big), free, big)
         fm = mm <= hm
         into_m = np.where(fm, mm, hm)
@@ -398,7 +409,7 @@ def solve_dp_paces(
         into_l = None
         if pl is not None:
             lm, ll = _shifted(pm[with_l], low[with_l], big), _shifted(pl[with_l], low[with_l], big)
-            lm, ll = np.minimum(lm + sc_low, big), np.minimum(ll + sc_low + rep[with_l][:, None], big)
+            lm, ll = np.minimum(lm + sc_low[i], big), np.minimum(ll + sc_low[i] + rep[with_l][:, None], big)
             fl = ll < lm
             into_l = np.where(fl, ll, lm)
             bl[i, with_l] = np.minimum(mi_eff[i][None] + into_l, big)

@@ -15,7 +15,12 @@ from intoer_app.match.base import check_query
 from intoer_app.match.online import confidence_from_dp, prepare_flow_route, solve_window
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
-from intoer_app.match.similarity import RunningStandardizer, cosine_distance
+from intoer_app.match.similarity import (
+    RunningStandardizer,
+    cosine_distance,
+    discount_evidence,
+    novelty_weights,
+)
 
 
 class OfflineFlowMatcher:
@@ -32,7 +37,9 @@ class OfflineFlowMatcher:
 
     def _solve(self, qz: np.ndarray):
         cost = cosine_distance(qz, self.route_z)
-        dp, path = solve_window(self.axis.expand(cost, self.c), self._hidden, self.params)
+        new = novelty_weights(qz, self.params.still_cosine)
+        seen = discount_evidence(cost, self.c, new)
+        dp, path = solve_window(self.axis.expand(seen, self.c), self._hidden, self.params, None, new)
         return cost, dp, path
 
     def _answer(self, cost: np.ndarray, i: int, column: int, matched: bool) -> tuple[int | None, float]:

@@ -40,7 +40,7 @@ from intoer_app.match.hidden_cost import auto_hidden_cost
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import RouteAxis
-from intoer_app.match.similarity import RunningStandardizer, standardize
+from intoer_app.match.similarity import RunningStandardizer, discount_evidence, novelty, standardize
 
 CONF_TAU = 0.2
 RECENT_ROWS = 10  # rows of the window solution reported in MatchResult.recent
@@ -92,19 +92,22 @@ def pace_offsets(p: FlowParams) -> list[int]:
 
 
 def solve_window(cost: np.ndarray, c: float | np.ndarray, p: FlowParams,
-                 start: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[DPResult | None, FlowPath]:
+                 start: tuple[np.ndarray, np.ndarray] | None = None,
+                 novelty: np.ndarray | None = None) -> tuple[DPResult | None, FlowPath]:
     """Solve one graph under every pace hypothesis; the cheapest path wins. Returns the
     combined DP tables (None when f > 1, where the DP does not apply) and the path, from
-    OR-Tools or the DP per ``p.solver``. ``start``: see ``solve_dp_paces``."""
+    OR-Tools or the DP per ``p.solver``. ``start``: see ``solve_dp_paces``; ``novelty``:
+    per row, see ``FlowParams.step_costs``."""
     dp = None
     offsets = pace_offsets(p)
+    steps = p.step_costs(novelty)
     if p.f == 1:
-        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, p.step_costs(), p.switch_cost, offsets,
+        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, steps, p.switch_cost, offsets,
                             start, p.step_repeats())
     if p.solver == "ortools":
         paths = [solve_ortools(cost, c, p.k_plus_1, p.f, p.scale, sc, p.switch_cost,
                                None if start is None else (start[0][i], start[1][i]), rep)
-                 for i, (sc, rep) in enumerate(zip(p.step_costs(), p.step_repeats()))]
+                 for i, (sc, rep) in enumerate(zip(steps, p.step_repeats()))]
         if start is not None:
             offsets = [0] * len(paths)  # the seeds hold the pace prior already
         return dp, paths[int(np.argmin([q.cost + o for q, o in zip(paths, offsets)]))]
@@ -144,26 +147,33 @@ class OnlineFlowMatcher:
             route_desc, route_mean, route_std, self.params, route_times)
         self._std = RunningStandardizer(route_mean, route_std, self.params.prior_frames)
         self._rows: deque[np.ndarray] = deque(maxlen=self.params.window)
+        self._novelty: deque[float] = deque(maxlen=self.params.window)  # per row
         self._t = 0
         self._start: tuple[np.ndarray, np.ndarray] | None = None  # seeds of the first row
         self._arrival: tuple[np.ndarray, np.ndarray] | None = None  # last solve's row 1
+        self._prev_z: np.ndarray | None = None  # the previous query frame (novelty)
 
     def reset(self) -> None:
         """Forget the window (after a camera gap): the position is found again from new
         frames only. The query's running statistics are the walk's and are kept."""
         self._rows.clear()
-        self._start = self._arrival = None
+        self._novelty.clear()
+        self._start = self._arrival = self._prev_z = None
 
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
         p = self.params
         z = self._std.push(check_query(desc, self.route_z.shape[1]))
         sim = self.route_z @ z
         row = np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32)
+        new = novelty(self._prev_z, z, p.still_cosine)
+        row = discount_evidence(row, self.c, new)
+        self._prev_z = z
         if len(self._rows) == self._rows.maxlen:  # the window slides: row 1 becomes row 0
             self._start = window_memory(self._arrival, p)
         self._rows.append(self.axis.expand(row, self.c))
+        self._novelty.append(new)
         cost = np.stack(self._rows)
-        dp, path = solve_window(cost, self._hidden, p, self._start)
+        dp, path = solve_window(cost, self._hidden, p, self._start, np.asarray(self._novelty))
         self._arrival = dp.arrival if dp is not None else None
         col, on = int(path.columns[-1]), bool(path.matched[-1])
         conf = confidence_from_dp(dp, col, on, p.k_plus_1, p.scale, self.axis.recorded) \

@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Literal
 
+import numpy as np
+
 from intoer_app.errors import ConfigError
 
 
@@ -33,9 +35,21 @@ class FlowParams:
         crossing, say) stays in place.
     ``lower_step_repeat``: extra cost, in units of ``step_penalty``, each time a
         half-integer pace repeats its lower step (0 = free, shipped). 1 makes standing
-        still cost the same under every hypothesis: Nordland with look-alike winter
-        stretches F1 0.977 -> 0.985, but a pedestrian's 5-frame stop then drifts on at
-        pace 0.5, 3 frames ahead (docs/accuracy.md, study (h)).
+        still cost the same under every hypothesis; it also freed Nordland's featureless
+        stretch, but made a pedestrian's 5-frame stop drift on at pace 0.5, 3 frames
+        ahead (docs/accuracy.md, study (h)); ``still_cosine`` does it without that.
+    ``still_cosine``: a query frame whose cosine with the previous one (standardized)
+        is above this repeats its view (``similarity.novelty``: 1 at or below it, 0 for an
+        identical frame). A camera that does not move -- a walker waiting at a crossing, a
+        dark or featureless stretch -- is not taking a second independent look at the
+        route, so such a frame's distances move towards ``c`` (its evidence counts
+        ``novelty``), and standing still is free under every pace hypothesis for it (a
+        walker whose view stands still is most likely standing still; walking on at the
+        hypothesis' pace stays free too, in case the stretch is only featureless).
+        Without it a 26-frame featureless Nordland stretch "proved" one look-alike
+        summer frame 26 times and held it 11 frames past the rejoining: Nordland F1
+        0.977 -> 0.986 (docs/accuracy.md, study (h)). Walking frames on Gardens Point
+        stay below 0.8 (median 0.33): nothing there changes. 1 = every frame counts.
     ``paces``: the walk's pace relative to the recording is unknown (the user may walk
         slower, or the camera run at another frame rate), so each window is solved once
         per pace hypothesis (route frames per query frame) with the motion prior centred
@@ -96,6 +110,7 @@ class FlowParams:
     window_memory: float = 3.0
     pace_switch_cost: float = 1.5
     lower_step_repeat: float = 0.0
+    still_cosine: float = 0.8
 
     def __post_init__(self) -> None:
         if self.k_plus_1 < 1:
@@ -110,6 +125,8 @@ class FlowParams:
             raise ConfigError(f"match params: f must be >= 1, got {self.f}")
         if self.window < 1:
             raise ConfigError(f"match params: window must be >= 1, got {self.window}")
+        if not 0.0 <= self.still_cosine <= 1.0:
+            raise ConfigError(f"match params: still_cosine must be in [0, 1], got {self.still_cosine}")
         if self.lower_step_repeat < 0:
             raise ConfigError(f"match params: lower_step_repeat must be >= 0, got {self.lower_step_repeat}")
         if self.window_memory < 0 or self.pace_switch_cost < 0:
@@ -125,11 +142,19 @@ class FlowParams:
         if self.scale < 1:
             raise ConfigError(f"match params: scale must be >= 1, got {self.scale}")
 
-    def step_costs(self) -> list:
-        """Per-step matching->matching edge costs (k+1,), one array per pace hypothesis."""
+    def step_costs(self, novelty: np.ndarray | None = None) -> list:
+        """Per-step matching->matching edge costs (k+1,), one array per pace hypothesis;
+        with ``novelty`` (T,) one row per query row (T, k+1): a frame that repeats the
+        view before it (novelty 0) is a walker standing still, under every hypothesis
+        (the motion prior of pace 0), and in between the two priors mix."""
         from intoer_app.match.flow import motion_step_cost
 
-        return [motion_step_cost(self.k_plus_1, self.step_penalty, v) for v in self.paces]
+        costs = [motion_step_cost(self.k_plus_1, self.step_penalty, v) for v in self.paces]
+        if novelty is None or np.all(np.asarray(novelty) >= 1.0):
+            return costs
+        w = np.asarray(novelty, np.float64)[:, None]
+        still = motion_step_cost(self.k_plus_1, self.step_penalty, 0.0)[None, :]
+        return [w * c + (1.0 - w) * np.minimum(c, still) for c in costs]
 
     def step_repeats(self) -> list[tuple[int, float] | None]:
         """Per pace hypothesis, its lower step and the cost of repeating it, or None

@@ -121,3 +121,33 @@ def distance_matrix(
     st = RunningStandardizer(route_mean, route_std, prior_frames)
     qz = np.stack([st.push(x) for x in np.asarray(query_desc, np.float32)])
     return cosine_distance(qz, rz)
+
+
+def novelty(prev_z: np.ndarray | None, z: np.ndarray, still_cosine: float) -> float:
+    """How much new evidence a query frame brings after the one before it: 1 while the
+    two (L2-normalized, standardized) differ more than ``still_cosine``, falling to 0
+    for an identical frame. A camera that does not move -- a walker waiting at a
+    crossing, a dark or featureless stretch -- repeats one view, and a repeat is not a
+    second independent look at the route."""
+    if prev_z is None or still_cosine >= 1.0:
+        return 1.0
+    cos = float(np.dot(prev_z, z))
+    return float(np.clip((1.0 - cos) / (1.0 - still_cosine), 0.0, 1.0))
+
+
+def novelty_weights(query_z: np.ndarray, still_cosine: float) -> np.ndarray:
+    """``novelty`` of every frame of a standardized query sequence (T,)."""
+    prev = [None] + list(query_z[:-1])
+    return np.array([novelty(a, b, still_cosine) for a, b in zip(prev, query_z)], np.float64)
+
+
+def discount_evidence(row: np.ndarray, hidden_cost: float, weight: float | np.ndarray) -> np.ndarray:
+    """A cost row (or rows, with one weight per row) whose evidence counts ``weight``
+    (0..1): every distance moves towards the hidden cost, where "matched" and "off
+    route" cost the same."""
+    w = np.asarray(weight, np.float64)
+    if np.all(w >= 1.0):
+        return row
+    if w.ndim:
+        w = w[:, None]
+    return (hidden_cost - (hidden_cost - row) * w).astype(row.dtype)

@@ -1,0 +1,88 @@
+"""A camera that does not move repeats one view: repeats are not new evidence."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from intoer_app.match import FlowParams, make_matcher
+from intoer_app.match.similarity import discount_evidence, novelty, novelty_weights, route_stats
+
+
+def unit(v):
+    return v / np.linalg.norm(v)
+
+
+def test_novelty_is_one_for_a_new_view_and_zero_for_a_repeat():
+    rng = np.random.default_rng(0)
+    a, b = unit(rng.normal(size=64)), unit(rng.normal(size=64))
+    assert novelty(None, a, 0.8) == 1.0
+    assert novelty(a, a, 0.8) == 0.0
+    assert novelty(a, b, 0.8) == 1.0  # unrelated frames: cosine about 0
+    mid = unit(0.9 * a + np.sqrt(1 - 0.9**2) * unit(b - np.dot(a, b) * a))  # cosine 0.9
+    assert abs(novelty(a, mid, 0.8) - 0.5) < 1e-6
+    assert novelty(a, a, 1.0) == 1.0  # switched off
+    assert list(novelty_weights(np.stack([a, a, b]), 0.8)) == [1.0, 0.0, 1.0]
+
+
+def test_discounted_evidence_moves_towards_the_hidden_cost():
+    row = np.array([0.5, 0.9, 1.3], np.float32)
+    assert np.allclose(discount_evidence(row, 0.9, 1.0), row)
+    assert np.allclose(discount_evidence(row, 0.9, 0.0), 0.9)
+    assert np.allclose(discount_evidence(row, 0.9, 0.5), [0.7, 0.9, 1.1])
+    rows = np.stack([row, row])
+    assert np.allclose(discount_evidence(rows, 0.9, np.array([1.0, 0.0]))[1], 0.9)
+
+
+def smooth_walk(rng, m, d=512):
+    x = rng.normal(size=(m + 2, d)).astype(np.float32)
+    return (x[:-2] + x[1:-1] + x[2:]) + 5.0
+
+
+def walk_through_a_still_stretch(rng, route, frozen_at, still_frames, rejoin_at):
+    """On the route for frames 0..14, then ``still_frames`` identical views that look
+    like route frame ``frozen_at`` (a featureless stretch off the route), then back on
+    the route at ``rejoin_at``."""
+    noise = lambda: 0.9 * rng.normal(size=route.shape[1]).astype(np.float32)  # noqa: E731
+    q = [route[i] + noise() for i in range(15)]
+    still = 0.6 * route[frozen_at] + 0.4 * smooth_walk(rng, 1, route.shape[1])[0]
+    q += [still + 0.05 * noise() for _ in range(still_frames)]
+    q += [route[i] + noise() for i in range(rejoin_at, rejoin_at + 12)]
+    return np.stack(q)
+
+
+def test_a_still_stretch_does_not_hold_a_look_alike_past_the_rejoining():
+    rng = np.random.default_rng(3)
+    route = smooth_walk(rng, 60)
+    m, s = route_stats(route)
+    q = walk_through_a_still_stretch(rng, route, frozen_at=45, still_frames=25, rejoin_at=30)
+    first_back = 15 + 25
+
+    def answers(params):
+        return [r.route_index for r in make_matcher("online", route, m, s, params).run(q)]
+
+    shipped, counted = answers(FlowParams()), answers(FlowParams(still_cosine=1.0))
+    def late(a):
+        """Frames after the rejoining until the first right answer (len(a) = never)."""
+        right = [i for i in range(first_back, len(a))
+                 if a[i] is not None and abs(a[i] - (30 + i - first_back)) <= 2]
+        return (right[0] if right else len(a)) - first_back
+
+    assert late(shipped) <= 3
+    assert late(counted) > 6  # every repeat counted: the look-alike holds on
+    assert 45 in counted and 45 not in shipped
+
+
+def test_a_stop_on_the_route_is_held_where_it_is():
+    rng = np.random.default_rng(5)
+    route = smooth_walk(rng, 40)
+    m, s = route_stats(route)
+    noise = lambda k=0.9: k * rng.normal(size=route.shape[1]).astype(np.float32)  # noqa: E731
+    view = route[15] + noise()
+    q = np.stack([route[i] + noise() for i in range(16)] + [view + noise(0.05) for _ in range(8)]
+                 + [route[i] + noise() for i in range(16, 30)])
+    res = make_matcher("online", route, m, s, FlowParams()).run(q)
+    during = [r.route_index for r in res[16:24]]
+    # held (or "not sure" once the window is all stop), never walked on along the route
+    assert all(j is None or abs(j - 15) <= 1 for j in during), during
+    assert sum(j is not None for j in during) >= 5, during
+    assert res[-1].route_index is not None and abs(res[-1].route_index - 29) <= 2
