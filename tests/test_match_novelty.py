@@ -86,3 +86,18 @@ def test_a_stop_on_the_route_is_held_where_it_is():
     assert all(j is None or abs(j - 15) <= 1 for j in during), during
     assert sum(j is not None for j in during) >= 5, during
     assert res[-1].route_index is not None and abs(res[-1].route_index - 29) <= 2
+
+
+def test_per_row_motion_prior_gives_the_same_optimum_in_dp_and_ortools():
+    """Rows that repeat their view carry the stand-still prior: the DP and the OR-Tools
+    graph take per-row step costs and agree on every window."""
+    from intoer_app.match.online import solve_window
+
+    rng = np.random.default_rng(11)
+    for _ in range(8):
+        t, n = int(rng.integers(3, 9)), int(rng.integers(5, 25))
+        cost = rng.random((t, n)) * 1.2
+        new = rng.choice([0.0, 0.3, 1.0], size=t)
+        dp = solve_window(cost, 0.9, FlowParams(), None, new)[1]
+        ot = solve_window(cost, 0.9, FlowParams(solver="ortools"), None, new)[1]
+        assert dp.cost == ot.cost
