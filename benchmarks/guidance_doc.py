@@ -157,7 +157,8 @@ say; walking on at the hypothesis' pace stays free too). `nordland_detour`: matc
 precision 0.84 -> 1.00, "back on route" 15 -> 5 frames after rejoining; the demo walk's
 5-frame stop is still held in place (matcher precision 0.982, unchanged). Nothing on
 Gardens Point or the corridor changes: their walking frames are alike to at most 0.79.
-Charging the pace-0.5 hypothesis for standing still instead (`lower_step_repeat` = 1)
+Charging the pace-0.5 hypothesis for standing still instead (`lower_step_repeat` = 1,
+commit `a168ac8`, since removed)
 fixed the same walk but made a real stop creep ahead (demo precision 0.938): not
 shipped.
 

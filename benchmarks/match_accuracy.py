@@ -100,8 +100,6 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--c", default=None, help="fixed hidden cost (default: the shipped 'auto')")
     ap.add_argument("--window", type=int, default=None)
     ap.add_argument("--solver", default=None, choices=["ortools", "dp"])
-    ap.add_argument("--lower-step-repeat", type=float, default=None,
-                    help="FlowParams.lower_step_repeat (study (h); shipped 0)")
     ap.add_argument("--still-cosine", type=float, default=None,
                     help="FlowParams.still_cosine (study (h); 1 = every frame counts)")
     a = ap.parse_args(argv)
@@ -115,8 +113,6 @@ def main(argv: list[str] | None = None) -> int:
         params = params.with_(window=a.window)
     if a.solver is not None:
         params = params.with_(solver=a.solver)
-    if a.lower_step_repeat is not None:
-        params = params.with_(lower_step_repeat=a.lower_step_repeat)
     if a.still_cosine is not None:
         params = params.with_(still_cosine=a.still_cosine)
     emb = Embedder()

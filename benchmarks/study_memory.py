@@ -67,8 +67,7 @@ def paces(emb: Embedder) -> None:
     settings = {"memory 0 (before)": FlowParams(window_memory=0.0),
                 "memory 3, pace switch 0.75": FlowParams(pace_switch_cost=0.75),
                 "memory 3, pace switch 1.5 (shipped)": FlowParams(),
-                "still_cosine 1 (before study h)": FlowParams(still_cosine=1.0),
-                "+ lower_step_repeat 1 (study h, not shipped)": FlowParams(still_cosine=1.0, lower_step_repeat=1.0)}
+                "still_cosine 1 (before study h)": FlowParams(still_cosine=1.0)}
     print("| query | walk | " + " | ".join(settings) + " |")
     print("|---|---|" + "---|" * len(settings))
     for q in ("day_right", "night_right"):

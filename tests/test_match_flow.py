@@ -8,7 +8,6 @@ import pytest
 from intoer_app.match.flow import (
     best_over_paces,
     integer_costs,
-    lower_step_repeat,
     motion_step_cost,
     solve_dp,
     solve_dp_paces,
@@ -16,10 +15,8 @@ from intoer_app.match.flow import (
 )
 
 
-def brute_force(match_cost, c, k_plus_1, scale=1000, step=None, switch=0.0, repeat=None):
-    """Cheapest cost over every path: start column, per row matched/hidden, steps 0..k.
-    ``repeat`` = (lower step, cost): charged when a matched run takes that step twice in
-    a row."""
+def brute_force(match_cost, c, k_plus_1, scale=1000, step=None, switch=0.0):
+    """Cheapest cost over every path: start column, per row matched/hidden, steps 0..k."""
     mi, hi = integer_costs(match_cost, c, scale)
     t, n = mi.shape
     best = None
@@ -35,24 +32,18 @@ def brute_force(match_cost, c, k_plus_1, scale=1000, step=None, switch=0.0, repe
                         cost += int(round(step[s] * scale))
                     if states[i] != states[i + 1]:
                         cost += int(round(switch * scale))
-                    if (repeat is not None and i and s == repeat[0] == steps[i - 1]
-                            and states[i - 1] and states[i] and states[i + 1]):
-                        cost += int(round(repeat[1] * scale))
                 best = cost if best is None else min(best, cost)
     return best
 
 
-def brute_force_path_cost(path, match_cost, c, step, switch, scale=1000, repeat=None):
+def brute_force_path_cost(path, match_cost, c, step, switch, scale=1000):
     mi, hi = integer_costs(match_cost, c, scale)
     rows = path.rows()
     cost = sum(int(mi[i, j]) if m else int(hi[i, j]) for i, (j, m) in enumerate(rows))
-    for i, ((j0, m0), (j1, m1)) in enumerate(zip(rows, rows[1:])):
+    for (j0, m0), (j1, m1) in zip(rows, rows[1:]):
         assert 0 <= j1 - j0 < len(step)
         cost += int(round(step[j1 - j0] * scale)) if (m0 and m1) else 0
         cost += int(round(switch * scale)) if m0 != m1 else 0
-        if repeat is not None and i and m0 and m1 and rows[i - 1][1] \
-                and j1 - j0 == j0 - rows[i - 1][0] == repeat[0]:
-            cost += int(round(repeat[1] * scale))
     return cost
 
 
@@ -138,52 +129,10 @@ def test_vectorized_multi_pace_dp_equals_one_dp_per_pace():
         cost, 0.5, 3, step=motion_step_cost(3, 0.15), switch=0.1)
 
 
-def test_repeating_the_lower_step_costs_the_same_in_dp_ortools_and_brute_force():
-    """The third node kind of ``lower_step_repeat``: DP, OR-Tools and enumeration agree."""
-    rng = np.random.default_rng(21)
-    for pace, k1 in ((0.5, 3), (1.5, 3), (0.5, 4)):
-        step, rep = motion_step_cost(k1, 0.2, pace), lower_step_repeat(0.2, pace)
-        for _ in range(6):
-            t, n = int(rng.integers(2, 6)), int(rng.integers(3, 7))
-            cost = rng.random((t, n)) * 1.2
-            best = brute_force(cost, 0.7, k1, step=step, switch=0.1, repeat=rep)
-            dp = solve_dp_paces(cost, 0.7, k1, 1000, [step], 0.1, None, None, [rep]).path
-            ot = solve_ortools(cost, 0.7, k1, 1, 1000, step, 0.1, None, rep)
-            assert dp.cost == ot.cost == best
-            assert brute_force_path_cost(dp, cost, 0.7, step, 0.1, repeat=rep) == best
-    assert lower_step_repeat(0.2, 1.0) is None and lower_step_repeat(0.2, 0.5) == (0, 0.2)
-    assert lower_step_repeat(0.2, 0.5, 0.0) is None
-
-
-def test_charging_repeats_stops_a_stand_still_on_a_look_alike():
-    """With ``lower_step_repeat`` = 1, a look-alike frame that fits 24 frames in a row no
-    longer out-argues a walker who was off route and rejoins at the recorded pace
-    (Nordland: the pace-0.5 track sat on one summer frame for 40 winter steps). A walk at
-    half the pace (every frame twice) is still explained at pace 0.5 for free."""
-    from intoer_app.match.online import solve_window
-    from intoer_app.match.params import FlowParams
-
-    t, n, c = 30, 40, 0.93
-    cost = np.ones((t, n))
-    cost[:, 29] = 0.80  # the look-alike, all window long
-    for i in range(24, t):
-        cost[i, 20 + i - 24] = 0.60  # the walker back on the route from row 24
-    assert solve_window(cost, c, FlowParams())[1].rows()[-1] == (29, True)  # shipped: free
-    p = FlowParams(lower_step_repeat=1.0)
-    for solver in ("dp", "ortools"):
-        _, path = solve_window(cost, c, p.with_(solver=solver))
-        assert path.rows()[-1] == (25, True)
-        assert not path.matched[:20].any()
-    half = np.ones((t, n))
-    half[np.arange(t), 5 + np.arange(t) // 2] = 0.85
-    _, path = solve_window(half, c, p)
-    assert path.matched.all() and path.cost == int(round(0.85 * 1000)) * t
-
-
 def test_a_pedestrian_stop_stays_put_with_the_shipped_motion_prior():
-    """Why repeats are free by default: a walker who stops for 6 frames at route frame 15
-    (its frames match it best, the next frames only a little worse) is answered at 15
-    through the stop; charging repeats makes the path walk on at pace 0.5 instead."""
+    """A walker who stops for 6 frames at route frame 15 (its frames match it best, the
+    next frames only a little worse) is answered at 15 through the stop, not walked on
+    at pace 0.5 (which charging the pace-0.5 hypothesis for standing still did)."""
     from intoer_app.match.online import solve_window
     from intoer_app.match.params import FlowParams
 
@@ -196,5 +145,3 @@ def test_a_pedestrian_stop_stays_put_with_the_shipped_motion_prior():
         cost[i, j] = 0.60
     stop = solve_window(cost, 0.93, FlowParams())[1]
     assert list(stop.columns[-6:]) == [15] * 6 and stop.matched.all()
-    drift = solve_window(cost, 0.93, FlowParams(lower_step_repeat=1.0))[1]
-    assert drift.columns[-1] > 15

@@ -26,9 +26,8 @@ Two optional edge costs extend the paper's graph (both 0 reproduces it exactly):
 motion prior ``step_cost[s]`` on matching->matching edges that advance s frames, and a
 ``switch_cost`` on edges between a matching and a hidden node. A matching node is then
 dominated, and left out, only when its cost is >= hidden cost + 2 x switch cost.
-A third, optional extension (``lower_step_repeat``, off by default) charges a
-half-integer pace for repeating its lower step; it adds a node kind per pair, "matched,
-arrived by the lower step", so that the charge depends only on the edge taken.
+The step costs may differ per query row (``FlowParams.step_costs``: a frame that repeats
+the view before it carries a stand-still prior).
 
 For f == 1 the min-cost flow is a shortest path in a DAG; ``solve_dp`` computes that same
 optimum by dynamic programming (used for speed, for confidence margins, and as a check).
@@ -91,27 +90,11 @@ def _per_row(sc: np.ndarray, t: int) -> np.ndarray:
 def motion_step_cost(k_plus_1: int, penalty: float, pace: float = 1.0) -> np.ndarray:
     """``penalty * (|s - pace| - min_s |s - pace|)``: walking on at ``pace`` route frames
     per query frame is free (for a half-integer pace both neighbouring steps are free, so
-    e.g. pace 0.5 alternates 0/1 at no cost; ``lower_step_repeat`` stops it repeating the
-    lower one for free), other steps cost a little, so near-ties along the route go to a
-    steady walk instead of a path that stalls on one look-alike frame."""
+    e.g. pace 0.5 alternates 0/1 at no cost), other steps cost a little, so near-ties
+    along the route go to a steady walk instead of a path that stalls on one look-alike
+    frame."""
     d = np.abs(np.arange(k_plus_1) - float(pace))
     return penalty * (d - d.min())
-
-
-def lower_step_repeat(penalty: float, pace: float, factor: float = 1.0) -> tuple[int, float] | None:
-    """For a half-integer pace: (its lower step, ``factor * penalty``, the extra cost of
-    taking it twice in a row), else None (or when ``factor`` is 0).
-
-    Alternating 0, 1, 0, 1 is how a walk at half the recorded pace looks and stays free;
-    0, 0, 0 is standing still, free under pace 0.5 unless this charges it. Charging it
-    (``FlowParams.lower_step_repeat`` = 1) stopped the pace-0.5 track sitting on one
-    look-alike summer frame through a featureless Nordland winter stretch, but made a
-    pedestrian's real stop drift on at pace 0.5 (docs/accuracy.md, study (h)): off by
-    default."""
-    lower = int(np.floor(pace))
-    if pace - lower != 0.5 or factor <= 0:
-        return None
-    return lower, float(factor * penalty)
 
 
 def best_over_paces(results: list["DPResult"], offsets: list[int] | None = None) -> "DPResult":
@@ -126,18 +109,9 @@ def best_over_paces(results: list["DPResult"], offsets: list[int] | None = None)
     return DPResult(bm, bh, results[best].path)
 
 
-def _node_ids(t: int, n: int, kinds: int = 2) -> list[np.ndarray]:
-    """Node ids per kind (matching, hidden[, matching reached by a repeated lower step]);
-    0 = source, 1 = sink."""
-    base = 2 + kinds * np.arange(t * n, dtype=np.int64).reshape(t, n)
-    return [base + k for k in range(kinds)]
-
-
-def _repeat_count(columns: np.ndarray, matched: np.ndarray, lower: int) -> int:
-    """How many times a matched path took the lower step right after taking it."""
-    on = matched[:-1] & matched[1:]
-    low = on & (np.diff(columns) == lower)
-    return int((low[:-1] & low[1:]).sum())
+def _node_ids(t: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    base = 2 + 2 * np.arange(t * n, dtype=np.int64).reshape(t, n)
+    return base, base + 1  # matching, hidden; 0 = source, 1 = sink
 
 
 def solve_ortools(
@@ -149,7 +123,6 @@ def solve_ortools(
     step_cost: np.ndarray | None = None,
     switch_cost: float = 0.0,
     start: tuple[np.ndarray, np.ndarray] | None = None,
-    repeat: tuple[int, float] | None = None,
 ) -> FlowPath:
     """Build the graph (vectorized) and solve it with OR-Tools; see the module doc.
 
@@ -159,9 +132,7 @@ def solve_ortools(
     and hidden->matching edges (leaving or rejoining the route needs evidence).
     ``start``: integer (n,) extra costs on the source edges into the first row's
     matching and hidden nodes (where a slid window starts; ``solve_dp_paces``).
-    ``repeat``: (lower step, extra cost), ``lower_step_repeat``: every pair gets a third
-    node, "matched, arrived by the lower step"; the lower step leads matching nodes into
-    it, and from it again at the extra cost."""
+    ``step_cost`` may hold one row per query row (T, k+1): the costs into that row."""
     mi, hi = integer_costs(match_cost, hidden_cost, scale)
     sc = _step_costs(step_cost, k_plus_1, scale)
     sw = int(round(switch_cost * scale))
@@ -170,14 +141,11 @@ def solve_ortools(
     t, n = mi.shape
     if t == 0 or n == 0:
         raise FlowError("flow graph: empty cost matrix")
-    low, rep = (-1, 0) if repeat is None else (int(repeat[0]), int(round(repeat[1] * scale)))
     sc = _per_row(sc, t)
     shift = np.minimum(mi.min(axis=1), hi.min(axis=1))[:, None]
     mc, hc = mi - shift, hi - shift
     keep = mi < hi + 2 * sw
-    ids = _node_ids(t, n, 3 if low >= 0 else 2)
-    mid, hid = ids[0], ids[1]
-    matching = ids[::2]  # the matching node, and the lower-step one when there is one
+    mid, hid = _node_ids(t, n)
     tails, heads, caps, costs = [], [], [], []
 
     def add(tl: np.ndarray, hd: np.ndarray, cap: int, cost: np.ndarray) -> None:
@@ -201,17 +169,13 @@ def solve_ortools(
         sel = km_dst.ravel()
         add(src_h.ravel()[sel], mid[1:, b].ravel()[sel], 1, mcs[sel] + sw)
         sel = km_src.ravel()
-        both = (km_src & km_dst).ravel()
-        dst_m = ids[2] if s == low else mid
-        for k, src in enumerate(matching):
-            add(src[:-1, a].ravel()[sel], dst_h.ravel()[sel], 1, hcs[sel] + sw)
-            extra = rep if (s == low and k == 1) else 0
-            step = np.repeat(sc[1:, s], n - s)  # the step's cost into each row, per edge
-            add(src[:-1, a].ravel()[both], dst_m[1:, b].ravel()[both], 1, mcs[both] + step[both] + extra)
+        add(mid[:-1, a].ravel()[sel], dst_h.ravel()[sel], 1, hcs[sel] + sw)
+        sel = (km_src & km_dst).ravel()
+        step = np.repeat(sc[1:, s], n - s)  # the step's cost into each row, per edge
+        add(mid[:-1, a].ravel()[sel], mid[1:, b].ravel()[sel], 1, mcs[sel] + step[sel])
     add(hid[-1], np.ones(n, np.int64), 1, np.zeros(n, np.int64))
     kl = np.flatnonzero(keep[-1])
-    for src in matching:
-        add(src[-1, kl], np.ones(kl.size, np.int64), 1, np.zeros(kl.size, np.int64))
+    add(mid[-1, kl], np.ones(kl.size, np.int64), 1, np.zeros(kl.size, np.int64))
 
     tail, head = np.concatenate(tails), np.concatenate(heads)
     solver = min_cost_flow.SimpleMinCostFlow()
@@ -224,8 +188,7 @@ def solve_ortools(
     flows = solver.flows(arcs)
     used = (flows > 0) & (head >= 2)
     node = head[used] - 2
-    kinds = len(ids)
-    rows, cols, hidden = node // kinds // n, node // kinds % n, node % kinds == 1
+    rows, cols, hidden = node // 2 // n, node // 2 % n, node % 2 == 1
     # For f > 1 several units cross a row: report per row the cheapest node carrying flow.
     node_cost = np.where(hidden, hi[rows, cols], mi[rows, cols])
     order = np.lexsort((node_cost, rows))
@@ -240,8 +203,6 @@ def solve_ortools(
         both = matched[:-1] & matched[1:]
         total += int(sc[np.arange(1, t), np.diff(columns)][both].sum()) + sw * int((matched[:-1] != matched[1:]).sum())
         total += int(st_m[columns[0]] if matched[0] else st_h[columns[0]])
-        if low >= 0:
-            total += rep * _repeat_count(columns, matched, low)
     else:
         total = int(solver.optimal_cost() + f * int(shift.sum()))
     return FlowPath(columns=columns.astype(np.int64), matched=matched, cost=total)
@@ -333,63 +294,35 @@ def _shift_min(b: np.ndarray, sc: np.ndarray, big: int) -> tuple[np.ndarray, np.
     return np.take_along_axis(cand, s[None], 0)[0], np.arange(n)[None, :] - s
 
 
-def _shifted(b: np.ndarray, steps: np.ndarray, big: int) -> np.ndarray:
-    """Row p of ``b`` (P, n) moved right by ``steps[p]`` columns, ``big`` where nothing
-    comes from: out[p, j] = b[p, j - steps[p]]."""
-    out = np.full_like(b, big)
-    for p, s in enumerate(steps):
-        out[p, s:] = b[p, : b.shape[1] - s]
-    return out
-
-
 def solve_dp_paces(
     match_cost: np.ndarray, hidden_cost: float | np.ndarray, k_plus_1: int, scale: int,
     step_costs: list[np.ndarray], switch_cost: float = 0.0, offsets: list[int] | None = None,
     start: tuple[np.ndarray, np.ndarray] | None = None,
-    repeats: list[tuple[int, float] | None] | None = None,
 ) -> DPResult:
     """``best_over_paces`` of ``solve_dp`` for every step-cost hypothesis, computed in one
-    vectorized pass (same integer arithmetic, same tie rules; tests check equality
-    without ``repeats``, and against OR-Tools and enumeration with them).
+    vectorized pass (same integer arithmetic, same tie rules; tests check equality).
 
+    ``step_costs``: per hypothesis (k+1,), or (T, k+1) with the costs into each row.
     ``start``: integer (P, n) costs of arriving at the first row's matching and hidden
     nodes, per hypothesis (a window that slid on starts where the previous one said the
     walk was; they replace ``offsets``, which they already hold). None: the paper's free
-    start, every first-row node reachable at no cost.
-    ``repeats``: per hypothesis ``lower_step_repeat`` (or None); a matching node reached
-    by the lower step is a state of its own ("L"), as in ``solve_ortools``."""
+    start, every first-row node reachable at no cost."""
     mi, hi = integer_costs(match_cost, hidden_cost, scale)
     t, n = mi.shape
     if t == 0 or n == 0:
         raise FlowError("flow graph: empty cost matrix")
-    # (T, P, K): the steps' costs into each row, per hypothesis (one row each, or per row)
+    # (T, P, K): the steps' costs into each row, per hypothesis
     sc = np.stack([_per_row(_step_costs(x, k_plus_1, scale), t) for x in step_costs], axis=1)
     npace = sc.shape[1]
-    big = np.iinfo(np.int64).max // 4
     free = np.zeros_like(sc[0])
     sw = int(round(switch_cost * scale))
     off = np.asarray(offsets if offsets is not None else [0] * npace, np.int64)[:, None]
-    # steps into "M": any step but a hypothesis' lower one; into "L": the lower one
-    # (``low``, -1 = none), from M at its step cost, from L at that plus ``rep``
-    sc_m = sc.copy()
-    low, rep = np.full(npace, -1, np.int64), np.zeros(npace, np.int64)
-    for p, r in enumerate(repeats or []):
-        if r is not None and 0 <= r[0] < sc.shape[2]:
-            low[p], rep[p] = r[0], int(round(r[1] * scale))
-            sc_m[:, p, r[0]] = big
-    with_l = np.flatnonzero(low >= 0)
-    sc_low = sc[:, with_l, low[with_l]][:, :, None] if with_l.size else None  # (T, L, 1)
+    big = np.iinfo(np.int64).max // 4
     mi_eff = np.where(mi < hi + 2 * sw, mi, big)
-    shape = (t, npace, n)
-    bm, bh = np.empty(shape, np.int64), np.empty(shape, np.int64)
-    # back-pointers: previous column, and whether the previous node was a matching one
-    # (M or L: the cheaper of the two there, found when tracing back); L came from L?
-    col_m, col_h = np.empty(shape, np.int64), np.empty(shape, np.int64)
-    was_m_m, was_m_h = np.empty(shape, bool), np.empty(shape, bool)
-    bl = col_l = was_l_l = None  # the L state, only when some hypothesis has a repeat rule
-    if with_l.size:
-        bl = np.full(shape, big, np.int64)
-        col_l, was_l_l = np.zeros(shape, np.int64), np.zeros(shape, bool)
+    bm = np.empty((t, npace, n), np.int64)
+    bh = np.empty((t, npace, n), np.int64)
+    col_m, col_h = np.empty((t, npace, n), np.int64), np.empty((t, npace, n), np.int64)
+    was_m_m, was_m_h = np.empty((t, npace, n), bool), np.empty((t, npace, n), bool)
     if start is None:
         bm[0], bh[0] = mi_eff[0][None] + off, hi[0][None] + off
     else:
@@ -398,60 +331,35 @@ def solve_dp_paces(
     arrival = None
     for i in range(1, t):
         pm, ph = bm[i - 1], bh[i - 1]
-        pl = bl[i - 1] if bl is not None else None
-        pml = np.minimum(pm, pl) if pl is not None else pm
-        mm, amm = _shift_min(pml, sc_m[i], big)
+        mm, amm = _shift_min(pm, sc[i], big)
         hm, ahm = _shift_min(np.minimum(ph + sw, big), free, big)
+        mh, amh = _shift_min(np.minimum(pm + sw, big), free, big)
+        hh, ahh = _shift_min(ph, free, big)
         fm = mm <= hm
         into_m = np.where(fm, mm, hm)
         bm[i] = np.minimum(mi_eff[i][None] + into_m, big)
         col_m[i], was_m_m[i] = np.where(fm, amm, ahm), fm
-        into_l = None
-        if pl is not None:
-            lm, ll = _shifted(pm[with_l], low[with_l], big), _shifted(pl[with_l], low[with_l], big)
-            lm, ll = np.minimum(lm + sc_low[i], big), np.minimum(ll + sc_low[i] + rep[with_l][:, None], big)
-            fl = ll < lm
-            into_l = np.where(fl, ll, lm)
-            bl[i, with_l] = np.minimum(mi_eff[i][None] + into_l, big)
-            col_l[i, with_l] = np.arange(n)[None, :] - low[with_l][:, None]
-            was_l_l[i, with_l] = fl
-        mh, amh = _shift_min(np.minimum(pml + sw, big), free, big)
-        hh, ahh = _shift_min(ph, free, big)
         fm = mh < hh
         into_h = np.where(fm, mh, hh)
         bh[i] = np.minimum(hi[i][None] + into_h, big)
         col_h[i], was_m_h[i] = np.where(fm, amh, ahh), fm
         if i == 1:
-            am = into_m.copy()
-            if into_l is not None:
-                am[with_l] = np.minimum(am[with_l], into_l)
-            arrival = (np.minimum(am, big), np.minimum(into_h, big))
-    bml = np.minimum(bm, bl) if bl is not None else bm
+            arrival = (np.minimum(into_m, big), np.minimum(into_h, big))
     # winner: the hypothesis with the cheapest path (first on ties), as best_over_paces
-    lm_, lh_ = bml[-1].min(axis=1), bh[-1].min(axis=1)
-    pbest = int(np.argmin(np.minimum(lm_, lh_)))
-    jm, jh = int(np.argmin(bml[-1, pbest])), int(np.argmin(bh[-1, pbest]))
-    matched_end = bool(bml[-1, pbest, jm] < bh[-1, pbest, jh])
-    j = jm if matched_end else jh
-    cost = int(bml[-1, pbest, jm] if matched_end else bh[-1, pbest, jh])
+    lm, lh = bm[-1].min(axis=1), bh[-1].min(axis=1)
+    pbest = int(np.argmin(np.minimum(lm, lh)))
+    jm, jh = int(np.argmin(bm[-1, pbest])), int(np.argmin(bh[-1, pbest]))
+    state = bool(bm[-1, pbest, jm] < bh[-1, pbest, jh])
+    j = jm if state else jh
+    cost = int(bm[-1, pbest, jm] if state else bh[-1, pbest, jh])
     if start is None:
         cost -= int(off[pbest, 0])
-
-    def matching_state(i: int, j: int) -> int:
-        """0 = M, 1 = L: the cheaper matching node at (i, j) (M on ties, as the forward pass)."""
-        return 1 if bl is not None and bl[i, pbest, j] < bm[i, pbest, j] else 0
-
-    state = matching_state(t - 1, j) if matched_end else 2
     cols, matched = np.empty(t, np.int64), np.empty(t, bool)
     for i in range(t - 1, -1, -1):
-        cols[i], matched[i] = j, state != 2
-        if not i:
-            break
-        if state == 1:
-            j, prev_l = int(col_l[i, pbest, j]), bool(was_l_l[i, pbest, j])
-            state = 1 if prev_l else 0
-            continue
-        from_m = bool(was_m_m[i, pbest, j] if state == 0 else was_m_h[i, pbest, j])
-        j = int(col_m[i, pbest, j] if state == 0 else col_h[i, pbest, j])
-        state = matching_state(i - 1, j) if from_m else 2
-    return DPResult(bml.min(axis=1), bh.min(axis=1), FlowPath(cols, matched, cost), arrival)
+        cols[i], matched[i] = j, state
+        if i:
+            if state:
+                j, state = int(col_m[i, pbest, j]), bool(was_m_m[i, pbest, j])
+            else:
+                j, state = int(col_h[i, pbest, j]), bool(was_m_h[i, pbest, j])
+    return DPResult(bm.min(axis=1), bh.min(axis=1), FlowPath(cols, matched, cost), arrival)

@@ -102,12 +102,11 @@ def solve_window(cost: np.ndarray, c: float | np.ndarray, p: FlowParams,
     offsets = pace_offsets(p)
     steps = p.step_costs(novelty)
     if p.f == 1:
-        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, steps, p.switch_cost, offsets,
-                            start, p.step_repeats())
+        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, steps, p.switch_cost, offsets, start)
     if p.solver == "ortools":
         paths = [solve_ortools(cost, c, p.k_plus_1, p.f, p.scale, sc, p.switch_cost,
-                               None if start is None else (start[0][i], start[1][i]), rep)
-                 for i, (sc, rep) in enumerate(zip(steps, p.step_repeats()))]
+                               None if start is None else (start[0][i], start[1][i]))
+                 for i, sc in enumerate(steps)]
         if start is not None:
             offsets = [0] * len(paths)  # the seeds hold the pace prior already
         return dp, paths[int(np.argmin([q.cost + o for q, o in zip(paths, offsets)]))]

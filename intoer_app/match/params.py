@@ -33,11 +33,6 @@ class FlowParams:
         A half-integer pace alternates its two neighbouring steps for free, and so
         pace 0.5 may also stand still for free: that is how a pedestrian's stop (at a
         crossing, say) stays in place.
-    ``lower_step_repeat``: extra cost, in units of ``step_penalty``, each time a
-        half-integer pace repeats its lower step (0 = free, shipped). 1 makes standing
-        still cost the same under every hypothesis; it also freed Nordland's featureless
-        stretch, but made a pedestrian's 5-frame stop drift on at pace 0.5, 3 frames
-        ahead (docs/accuracy.md, study (h)); ``still_cosine`` does it without that.
     ``still_cosine``: a query frame whose cosine with the previous one (standardized)
         is above this repeats its view (``similarity.novelty``: 1 at or below it, 0 for an
         identical frame). A camera that does not move -- a walker waiting at a crossing, a
@@ -109,7 +104,6 @@ class FlowParams:
     fill_gaps: bool = True
     window_memory: float = 3.0
     pace_switch_cost: float = 1.5
-    lower_step_repeat: float = 0.0
     still_cosine: float = 0.8
 
     def __post_init__(self) -> None:
@@ -127,8 +121,6 @@ class FlowParams:
             raise ConfigError(f"match params: window must be >= 1, got {self.window}")
         if not 0.0 <= self.still_cosine <= 1.0:
             raise ConfigError(f"match params: still_cosine must be in [0, 1], got {self.still_cosine}")
-        if self.lower_step_repeat < 0:
-            raise ConfigError(f"match params: lower_step_repeat must be >= 0, got {self.lower_step_repeat}")
         if self.window_memory < 0 or self.pace_switch_cost < 0:
             raise ConfigError("match params: window_memory and pace_switch_cost must be >= 0")
         if self.prior_frames < 0:
@@ -155,13 +147,6 @@ class FlowParams:
         w = np.asarray(novelty, np.float64)[:, None]
         still = motion_step_cost(self.k_plus_1, self.step_penalty, 0.0)[None, :]
         return [w * c + (1.0 - w) * np.minimum(c, still) for c in costs]
-
-    def step_repeats(self) -> list[tuple[int, float] | None]:
-        """Per pace hypothesis, its lower step and the cost of repeating it, or None
-        (``flow.lower_step_repeat``; all None with the shipped ``lower_step_repeat`` 0)."""
-        from intoer_app.match.flow import lower_step_repeat
-
-        return [lower_step_repeat(self.step_penalty, v, self.lower_step_repeat) for v in self.paces]
 
     def with_(self, **changes: object) -> "FlowParams":
         """A copy with some fields changed (validated again)."""
