@@ -481,6 +481,16 @@ def timeline_png(path: Path, r: WalkResult) -> None:
     cv2.imwrite(str(path), img)
 
 
+def _overrides(pairs: list[str], defaults) -> dict:
+    """KEY=VALUE strings -> fields of ``defaults``' dataclass, typed like its defaults."""
+    out = {}
+    for kv in pairs:
+        k, _, v = kv.partition("=")
+        kind = type(getattr(defaults, k))
+        out[k] = v.lower() in ("1", "true", "yes") if kind is bool else kind(v)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", default="", help="comma-separated walk names (default: all)")
@@ -497,18 +507,10 @@ def main(argv=None) -> int:
         return 0
     from intoer_app.embed.embedder import Embedder
 
-    overrides = {}
-    for kv in a.set:
-        k, _, v = kv.partition("=")
-        overrides[k] = type(getattr(PolicySettings(), k))(v)
-    settings = PolicySettings(**overrides)
     from intoer_app.match.params import FlowParams
 
-    match_overrides = {}
-    for kv in a.match:
-        k, _, v = kv.partition("=")
-        match_overrides[k] = type(getattr(FlowParams(), k))(v)
-    params = FlowParams(**match_overrides)
+    overrides, match_overrides = _overrides(a.set, PolicySettings()), _overrides(a.match, FlowParams())
+    settings, params = PolicySettings(**overrides), FlowParams(**match_overrides)
     emb = CachedEmbedder(Embedder())
     chosen = [w for w in walks() if not a.only or w.name in a.only.split(",")]
     results = []

@@ -423,9 +423,7 @@ class CuePolicy:
         if len(path_run) > len(mem.good_run) + 1 and self._chain(path_run) \
                 and path_run[-1].route_index == obs.route_index:
             mem.good_run = path_run[:-1]  # the window solution already has the run
-        if mem.good_run and not self._consistent(mem.good_run[-1], obs):
-            mem.good_run = []
-        mem.good_run.append(obs)
+        self._extend_run(obs)
         mem.misses = 0
         if len(mem.good_run) < s.back_on_frames or \
                 not self._run_is_tight(mem.good_run, moving=mem.state is _State.OFF):
@@ -455,9 +453,7 @@ class CuePolicy:
             # match should be, so re-acquire it from a consistent run, as when rejoining
             # (silently: the user was never told "off route").
             mem.tight = False
-            if mem.good_run and not self._consistent(mem.good_run[-1], obs):
-                mem.good_run = []
-            mem.good_run.append(obs)
+            self._extend_run(obs)
             if len(mem.good_run) >= 2:
                 mem.against = max(0, mem.against - 2)
             if len(mem.good_run) >= s.back_on_frames and self._run_is_tight(mem.good_run, True):
@@ -472,9 +468,7 @@ class CuePolicy:
             if confident:
                 # A confident match that disagrees with the track: remember it as a
                 # possible start of a relocalization run.
-                if mem.good_run and not self._consistent(mem.good_run[-1], obs):
-                    mem.good_run = []
-                mem.good_run.append(obs)
+                self._extend_run(obs)
                 if len(mem.good_run) >= s.back_on_frames and self._run_is_tight(mem.good_run, True):
                     # The matcher consistently puts us elsewhere on the route: follow it.
                     self._fix_position(mem.good_run[-s.position_window:])
@@ -685,6 +679,14 @@ class CuePolicy:
         return self.route.landmarks[passed[-1]].label if passed else None
 
     # ----------------------------------------------------------------- helpers
+    def _extend_run(self, obs: _Obs) -> None:
+        """Add a confident match to the run of consistent matches (rejoining or
+        relocalizing), starting a new run when it does not continue the old one."""
+        mem = self._m
+        if mem.good_run and not self._consistent(mem.good_run[-1], obs):
+            mem.good_run = []
+        mem.good_run.append(obs)
+
     def _path_run(self, m: MatchResult) -> list[_Obs]:
         """The trailing matched run of the window solution (``m.recent``) as observations
         carrying this frame's confidence; [] when the setting is off or none is given."""
