@@ -131,38 +131,54 @@ position, red/green vertical lines = "off route"/"back on route" cues, cyan line
 landmarks): `docs/img/guidance_gp_detour_day.png`, `guidance_gp_detour_night.png`,
 `guidance_gp_offroute_night.png`, `guidance_gp_first_third_night.png`.
 
-## What changed in the last two rounds, and what each part bought
+## What changed in the last rounds, and what each part bought
 
 Replayed through the policy (it is pure, so a replay is exactly what the pipeline says)
 on the recorded matcher answers of each version; same 12 walks, same scoring.
 
 | matcher | policy | position claims correct | landmark cues correct | off route within 5 f (slowest) | back on route within 10 f (slowest) | false off route |
 |---|---|---|---|---|---|---|
-| free-start window (two rounds ago) | two rounds ago | 194/214 (91 %) | 79/82 | 2/6 (34) | 1/8 (35) | 2 |
-| free-start window | last round | 196/211 (93 %) | 79/82 | 3/6 (31) | 2/8 (35) | 3 |
-| window memory + route time axis (last round) | two rounds ago | 206/212 (97 %) | 82/82 | 5/6 (6) | 4/8 (36) | 1 |
-| window memory + route time axis (last round) | last round | 209/209 (100 %) | 81/81 | 6/6 (5) | 6/8 (36) | 1 |
-| + repeated views are not new evidence (this round) | last round | see "Results" | | | | |
+| free-start window (three rounds ago) | three rounds ago | 194/214 (91 %) | 79/82 | 2/6 (34) | 1/8 (35) | 2 |
+| free-start window | two rounds ago | 196/211 (93 %) | 79/82 | 3/6 (31) | 2/8 (35) | 3 |
+| window memory + route time axis (two rounds ago) | three rounds ago | 206/212 (97 %) | 82/82 | 5/6 (6) | 4/8 (36) | 1 |
+| window memory + route time axis (two rounds ago) | two rounds ago | 209/209 (100 %) | 81/81 | 6/6 (5) | 6/8 (36) | 1 |
+| + repeated views are not new evidence (last round) | two rounds ago | 208/208 (100 %) | 81/81 | 6/6 (5) | 7/8 (36) | 1 |
+| + a walk that began off the route enters at its start (this round) | two rounds ago | see "Results" | | | | |
 
-**This round: a view that stands still is not new evidence** (`FlowParams.still_cosine`,
+**This round: a walk that began away from the route enters it at its start**
+(`FlowParams.entry_prior` = 0.5, `entry_free` = 10, `entry_after` = 10;
+`match/route_entry.py`). On `gp_first_third_night` the matcher's window held a
+look-alike track 40 route frames past the truth at queries 81-89 (the night frames there
+are nearer to route frames 50-60 than to the true 13-25), and the true track only won at
+query 95. A walker who starts navigating before reaching the route is heading for the
+place where the recording began, and the matcher can tell that this is such a walk: it
+answered "off route" with confidence >= 0.5 for 18-69 frames in a row before its first
+fix on all four first-third walks, and at most 2 in a row before the first fix on any
+walk that starts on the route (the eight here, and Gardens Point day and night and the
+corridor started at 7-8 different places along each route). So after 10 such answers, joining the route beyond its first 10
+columns costs up to 0.5 (rising over the next 10), until one window after the first
+confident fix; it never returns after that (someone who leaves the route later rejoins it
+wherever they are). `gp_first_third_night`: "On route." 36 -> 20 frames after reaching
+the route, matcher precision 0.97 -> 1.00; nothing else here changes (the same 20 frames
+with `entry_prior` 0.3 or 1.0, `entry_free` 5 or 20, `entry_after` 5 or 20);
+Nordland first third dropped (`benchmarks/match_accuracy.py`): precision at the
+operating point 0.941 -> 0.971, F1 0.950 -> 0.965. Walks that start on the route,
+anywhere along it: every answer identical (a test checks it; first fixes at 8 starting
+places per route unchanged). The price: someone who begins off the route and cuts onto
+it half-way is found later than before.
+
+**The last round: a view that stands still is not new evidence** (`FlowParams.still_cosine`,
 `match/similarity.py: novelty`, `docs/accuracy.md` study (h)). On `nordland_detour` the
 winter train crosses a featureless stretch: 26 consecutive winter frames alike to cosine
-0.97-0.99, all nearest to one summer frame (d = 0.80 against c = 0.93). Counted as 26
-independent looks, they "proved" that frame: the matcher held it for 40 steps with
-confidence 0.7-0.9 and let go 11 frames after the train was back on the route. Now a
-frame that repeats the view before it counts less (not at all when identical): its
-distances move towards `c`, and standing still is free for it under every pace
-hypothesis (a walker whose view does not change is most likely waiting, at a crossing
-say; walking on at the hypothesis' pace stays free too). `nordland_detour`: matcher
-precision 0.84 -> 1.00, "back on route" 15 -> 5 frames after rejoining; the demo walk's
-5-frame stop is still held in place (matcher precision 0.982, unchanged). Nothing on
-Gardens Point or the corridor changes: their walking frames are alike to at most 0.79.
-Charging the pace-0.5 hypothesis for standing still instead (`lower_step_repeat` = 1,
-commit `a168ac8`, since removed)
-fixed the same walk but made a real stop creep ahead (demo precision 0.938): not
-shipped.
+0.97-0.99, all nearest to one summer frame. Counted as 26 independent looks, they
+"proved" that frame: the matcher held it for 40 steps and let go 11 frames after the
+train was back on the route. Now a frame that repeats the view before it counts less (not
+at all when identical), and standing still is free for it under every pace hypothesis.
+`nordland_detour`: "back on route" 15 -> 5 frames; the demo walk's 5-frame stop is still
+held in place. Charging the pace-0.5 hypothesis for standing still instead
+(`lower_step_repeat`, commit `a168ac8`, since removed) made a real stop creep ahead.
 
-**The last round:**
+**Two rounds ago:**
 
 *The matcher* (`intoer_app/match/`, details in `docs/accuracy.md`, study (g)):
 
@@ -213,32 +229,51 @@ The matcher's answers on these walks, as the policy sees them:
 
 {matcher}
 
-* `gp_first_third_night`: the night walk reaches the start of the route at query 64; the
-  matcher answers "off route" for 30 of the next 31 frames (17 in a row, first column;
-  night against day has recall@1 0.43, and a first fix has no earlier track to lean on),
-  with a 3-frame look-alike 40 route frames on at 81-83 (confidence <= 0.55, which the
-  policy ignores); its matches are right from query 95 and confident from 100, where
-  "On route." is said. Nothing in the answers says "on route" earlier: at queries 66-79
-  the true route frames beat the hidden cost by 0.00-0.06 a frame (less than the switch
-  cost over a few frames), and from 90 the window's solution holds the right track but
-  with confidence 0.12-0.23, because the look-alike track 40 frames on costs nearly as
-  much. Tried this round and not kept: a route-start prior (joining at the first 10 route frames
-  without the switch cost: 36 -> 13 frames, but the day walk sees look-alikes of the
-  route's start before it gets there and heard 4 wrong position claims) and a hidden
-  cost per query frame from the spread of its own row (night rows scatter less than the
-  route's day frames, 0.028 against 0.038: 36 -> 30 frames, with 2 wrong claims
-  elsewhere). This is the descriptor's limit at night, not something the policy can see.
+* `gp_first_third_night`: "On route." 20 frames after the night walk reaches the start of
+  the route (query 64; target 10). The matcher answers "off route" until query 81; from
+  82 it holds the true track, confident from 84. Before that there is nothing to find:
+  at queries 64-76 the true route frames beat the hidden cost by 0.02 a frame on
+  average, at most 0.06 (against the 0.3 it costs to join the route), while the same
+  walk by day already sees the route's first frames 0.07-0.10 under the hidden cost at
+  least 4 frames *before* reaching the route; anything that lets a night walk join
+  sooner makes a day walk claim the route before it is there. Tried and not kept (with
+  the shipped policy, and the last round's matcher unless said; position claims are the
+  100 % target):
+  - joining the route's first frames without the switch cost (a start bonus), on top of
+    the entry prior: 20 -> 18 frames, 2 wrong position claims on the day walk; an earlier
+    version without the entry prior: 36 -> 13 frames, 4 wrong claims;
+  - a hidden cost per query frame from the spread of its own row: 36 -> 30 frames, 2
+    wrong claims;
+  - an illumination step before the network (gamma so that the frame's mean grey is
+    0.45): single-frame recall@1 night against day 0.43 -> 0.52, first fix 36 -> 24
+    frames, but the corridor's first fix 9 -> 14 frames and 1 wrong claim on the day walk;
+  - descriptors that tolerate a sideways step (the route is walked on the left, the
+    query on the right): averaging each feature map over 5 columns before the selection
+    (single-frame recall@1 day 0.68 -> 0.90, night 0.43 -> 0.66, Nordland 0.62 ->
+    0.46), or keeping each route frame also as its left and right 85 % crops, the
+    nearest of the three counting (recall@1 day 0.84, night 0.64, Nordland 0.60). They
+    find the night walk in 8 and 10 frames, and both make off-route Gardens Point frames
+    look like route frames: matcher precision on the off-route day walk 0.98 -> 0.84 /
+    0.87, and 8 / 6 wrong position claims on the day walks, among them "Arrived." at
+    query 56 of the first-third day walk, before it has reached the route at all;
+  - a bigger network slice (EfficientNet-Lite2 from PyPI, block 18, 7x7 maps): recall@1
+    day 0.80, night 0.62, corridor 0.91, Nordland 0.51: the same trade as the pooling,
+    not carried further.
+  So the night first fix waits for a descriptor that is robust to darkness without
+  being loose about place; we found none that installs from PyPI (descriptors trained
+  for place recognition -- NetVLAD, CosPlace, MixVPR and the like -- download their
+  weights at run time from their authors' hosts; the `patchnetvlad` wheel carries none).
 * `nordland_detour`: the matcher rejects 10 on-route frames in a row (steps 22-31,
   confidence up to 0.7 for "off"; the winter frames from step 18 on all have summer
   frame 39 as nearest neighbour, nowhere near the truth, then scattered ones): one false
   "off route". Since
-  this round the rejoining at step 180 is matched from step 180 on, and "back on route"
+  the last round the rejoining at step 180 is matched from step 180 on, and "back on route"
   follows after `back_on_frames`.
 * Where-am-I at the first frame after rejoining still says "Off route." (scored wrong:
   the truth changed one frame earlier).
 * Confidence is calibrated: on every walk but the corridor's, every match with
-  confidence >= 0.7 lies within tolerance (last column; on Nordland it was 85 % before
-  this round), which is why the policy asks 0.7 of the window solution before it takes a
+  confidence >= 0.7 lies within tolerance (last column; on Nordland it was 85 % two rounds
+  ago), which is why the policy asks 0.7 of the window solution before it takes a
   rejoining from it.
 
 ## Defaults (`PolicySettings`, TOML table `[policy]`)

@@ -27,7 +27,10 @@ motion prior ``step_cost[s]`` on matching->matching edges that advance s frames,
 ``switch_cost`` on edges between a matching and a hidden node. A matching node is then
 dominated, and left out, only when its cost is >= hidden cost + 2 x switch cost.
 The step costs may differ per query row (``FlowParams.step_costs``: a frame that repeats
-the view before it carries a stand-still prior).
+the view before it carries a stand-still prior). An optional per-column ``entry`` cost is
+added to every way of joining the route at that column: hidden->matching edges, and the
+source edges into the first row's matching nodes when the window starts free
+(``match/route_entry.py``).
 
 For f == 1 the min-cost flow is a shortest path in a DAG; ``solve_dp`` computes that same
 optimum by dynamic programming (used for speed, for confidence margins, and as a check).
@@ -80,6 +83,16 @@ def _step_costs(step_cost: np.ndarray | None, k_plus_1: int, scale: int) -> np.n
     return np.rint(sc * scale).astype(np.int64)
 
 
+def _entry_costs(entry: np.ndarray | None, n: int) -> np.ndarray:
+    """Integer (n,) costs of joining the route at each column (zeros when none)."""
+    if entry is None:
+        return np.zeros(n, np.int64)
+    e = np.asarray(entry, np.int64)
+    if e.shape != (n,) or np.any(e < 0):
+        raise FlowError(f"flow graph: entry costs need {n} values >= 0, got shape {e.shape}")
+    return e
+
+
 def _per_row(sc: np.ndarray, t: int) -> np.ndarray:
     """(K,) or (T, K) integer step costs -> (T, K)."""
     if sc.ndim == 2 and sc.shape[0] != t:
@@ -123,6 +136,7 @@ def solve_ortools(
     step_cost: np.ndarray | None = None,
     switch_cost: float = 0.0,
     start: tuple[np.ndarray, np.ndarray] | None = None,
+    entry: np.ndarray | None = None,
 ) -> FlowPath:
     """Build the graph (vectorized) and solve it with OR-Tools; see the module doc.
 
@@ -132,7 +146,9 @@ def solve_ortools(
     and hidden->matching edges (leaving or rejoining the route needs evidence).
     ``start``: integer (n,) extra costs on the source edges into the first row's
     matching and hidden nodes (where a slid window starts; ``solve_dp_paces``).
-    ``step_cost`` may hold one row per query row (T, k+1): the costs into that row."""
+    ``step_cost`` may hold one row per query row (T, k+1): the costs into that row.
+    ``entry``: integer (n,) extra cost of joining the route at each column (see the
+    module doc)."""
     mi, hi = integer_costs(match_cost, hidden_cost, scale)
     sc = _step_costs(step_cost, k_plus_1, scale)
     sw = int(round(switch_cost * scale))
@@ -155,7 +171,8 @@ def solve_ortools(
             caps.append(np.full(tl.size, cap, np.int64))
             costs.append(cost)
 
-    st_m, st_h = (np.zeros(n, np.int64),) * 2 if start is None else \
+    ent = _entry_costs(entry, n)
+    st_m, st_h = (ent, np.zeros(n, np.int64)) if start is None else \
         (np.asarray(start[0], np.int64), np.asarray(start[1], np.int64))
     add(np.zeros(n, np.int64), hid[0], 1, hc[0] + st_h)
     k0 = np.flatnonzero(keep[0])
@@ -167,7 +184,8 @@ def solve_ortools(
         add(src_h.ravel(), dst_h.ravel(), f + 1, hcs)
         km_src, km_dst = keep[:-1, a], keep[1:, b]
         sel = km_dst.ravel()
-        add(src_h.ravel()[sel], mid[1:, b].ravel()[sel], 1, mcs[sel] + sw)
+        join = np.broadcast_to(ent[b], (t - 1, n - s)).ravel()
+        add(src_h.ravel()[sel], mid[1:, b].ravel()[sel], 1, mcs[sel] + sw + join[sel])
         sel = km_src.ravel()
         add(mid[:-1, a].ravel()[sel], dst_h.ravel()[sel], 1, hcs[sel] + sw)
         sel = (km_src & km_dst).ravel()
@@ -202,6 +220,7 @@ def solve_ortools(
     if f == 1:
         both = matched[:-1] & matched[1:]
         total += int(sc[np.arange(1, t), np.diff(columns)][both].sum()) + sw * int((matched[:-1] != matched[1:]).sum())
+        total += int(ent[columns[1:]][matched[1:] & ~matched[:-1]].sum())
         total += int(st_m[columns[0]] if matched[0] else st_h[columns[0]])
     else:
         total = int(solver.optimal_cost() + f * int(shift.sum()))
@@ -297,7 +316,7 @@ def _shift_min(b: np.ndarray, sc: np.ndarray, big: int) -> tuple[np.ndarray, np.
 def solve_dp_paces(
     match_cost: np.ndarray, hidden_cost: float | np.ndarray, k_plus_1: int, scale: int,
     step_costs: list[np.ndarray], switch_cost: float = 0.0, offsets: list[int] | None = None,
-    start: tuple[np.ndarray, np.ndarray] | None = None,
+    start: tuple[np.ndarray, np.ndarray] | None = None, entry: np.ndarray | None = None,
 ) -> DPResult:
     """``best_over_paces`` of ``solve_dp`` for every step-cost hypothesis, computed in one
     vectorized pass (same integer arithmetic, same tie rules; tests check equality).
@@ -306,7 +325,7 @@ def solve_dp_paces(
     ``start``: integer (P, n) costs of arriving at the first row's matching and hidden
     nodes, per hypothesis (a window that slid on starts where the previous one said the
     walk was; they replace ``offsets``, which they already hold). None: the paper's free
-    start, every first-row node reachable at no cost."""
+    start, every first-row node reachable at no cost. ``entry``: see ``solve_ortools``."""
     mi, hi = integer_costs(match_cost, hidden_cost, scale)
     t, n = mi.shape
     if t == 0 or n == 0:
@@ -323,8 +342,9 @@ def solve_dp_paces(
     bh = np.empty((t, npace, n), np.int64)
     col_m, col_h = np.empty((t, npace, n), np.int64), np.empty((t, npace, n), np.int64)
     was_m_m, was_m_h = np.empty((t, npace, n), bool), np.empty((t, npace, n), bool)
+    ent = _entry_costs(entry, n)
     if start is None:
-        bm[0], bh[0] = mi_eff[0][None] + off, hi[0][None] + off
+        bm[0], bh[0] = np.minimum(mi_eff[0] + ent, big)[None] + off, hi[0][None] + off
     else:
         bm[0] = np.minimum(mi_eff[0][None] + start[0], big)
         bh[0] = np.minimum(hi[0][None] + start[1], big)
@@ -333,6 +353,7 @@ def solve_dp_paces(
         pm, ph = bm[i - 1], bh[i - 1]
         mm, amm = _shift_min(pm, sc[i], big)
         hm, ahm = _shift_min(np.minimum(ph + sw, big), free, big)
+        hm = np.minimum(hm + ent[None], big)
         mh, amh = _shift_min(np.minimum(pm + sw, big), free, big)
         hh, ahh = _shift_min(ph, free, big)
         fm = mm <= hm

@@ -8,12 +8,14 @@ for that frame (route index when it went through a matching node,
 ``None`` = off route when through a hidden node). Only frames up to the current one are
 used, so a live walk and a replay give the same answers.
 
-Two things the paper's sliding window does not do (both can be switched off):
+Three things the paper's sliding window does not do (each can be switched off):
 - the window remembers: when it slides, its new first row starts from what the previous
   window said about that frame (``window_memory``, ``FlowParams.window_memory``), not
   from a free start where every route frame is equally likely;
 - the route has a time axis: gaps in the recording become unrecorded columns
-  (``match/route_axis.py``), crossed at walking pace and answered "off route".
+  (``match/route_axis.py``), crossed at walking pace and answered "off route";
+- a walk that has shown it began away from the route is expected to enter it at its
+  start (``match/route_entry.py``, ``FlowParams.entry_prior``).
 The answer also carries the window solution for the newest frames
 (``MatchResult.recent``): a departure or a rejoining shows up there several frames back.
 
@@ -40,6 +42,7 @@ from intoer_app.match.hidden_cost import auto_hidden_cost
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import RouteAxis
+from intoer_app.match.route_entry import RouteEntry
 from intoer_app.match.similarity import RunningStandardizer, discount_evidence, novelty, standardize
 
 CONF_TAU = 0.2
@@ -93,19 +96,22 @@ def pace_offsets(p: FlowParams) -> list[int]:
 
 def solve_window(cost: np.ndarray, c: float | np.ndarray, p: FlowParams,
                  start: tuple[np.ndarray, np.ndarray] | None = None,
-                 novelty: np.ndarray | None = None) -> tuple[DPResult | None, FlowPath]:
+                 novelty: np.ndarray | None = None, entry: np.ndarray | None = None,
+                 ) -> tuple[DPResult | None, FlowPath]:
     """Solve one graph under every pace hypothesis; the cheapest path wins. Returns the
     combined DP tables (None when f > 1, where the DP does not apply) and the path, from
     OR-Tools or the DP per ``p.solver``. ``start``: see ``solve_dp_paces``; ``novelty``:
-    per row, see ``FlowParams.step_costs``."""
+    per row, see ``FlowParams.step_costs``; ``entry``: per column, the extra cost (distance
+    units) of joining the route there (``route_entry.RouteEntry.costs``)."""
     dp = None
     offsets = pace_offsets(p)
     steps = p.step_costs(novelty)
+    join = None if entry is None else np.rint(np.asarray(entry) * p.scale).astype(np.int64)
     if p.f == 1:
-        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, steps, p.switch_cost, offsets, start)
+        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, steps, p.switch_cost, offsets, start, join)
     if p.solver == "ortools":
         paths = [solve_ortools(cost, c, p.k_plus_1, p.f, p.scale, sc, p.switch_cost,
-                               None if start is None else (start[0][i], start[1][i]))
+                               None if start is None else (start[0][i], start[1][i]), join)
                  for i, sc in enumerate(steps)]
         if start is not None:
             offsets = [0] * len(paths)  # the seeds hold the pace prior already
@@ -151,10 +157,14 @@ class OnlineFlowMatcher:
         self._start: tuple[np.ndarray, np.ndarray] | None = None  # seeds of the first row
         self._arrival: tuple[np.ndarray, np.ndarray] | None = None  # last solve's row 1
         self._prev_z: np.ndarray | None = None  # the previous query frame (novelty)
+        p = self.params
+        self._entry = RouteEntry(p.entry_prior, p.entry_free, p.entry_after, p.window)
 
     def reset(self) -> None:
         """Forget the window (after a camera gap): the position is found again from new
-        frames only. The query's running statistics are the walk's and are kept."""
+        frames only. The query's running statistics are the walk's and are kept, and so
+        is what the walk said about where it entered the route (a gap does not move the
+        walker back to the start)."""
         self._rows.clear()
         self._novelty.clear()
         self._start = self._arrival = self._prev_z = None
@@ -172,12 +182,14 @@ class OnlineFlowMatcher:
         self._rows.append(self.axis.expand(row, self.c))
         self._novelty.append(new)
         cost = np.stack(self._rows)
-        dp, path = solve_window(cost, self._hidden, p, self._start, np.asarray(self._novelty))
+        dp, path = solve_window(cost, self._hidden, p, self._start, np.asarray(self._novelty),
+                                self._entry.costs(cost.shape[1]))
         self._arrival = dp.arrival if dp is not None else None
         col, on = int(path.columns[-1]), bool(path.matched[-1])
         conf = confidence_from_dp(dp, col, on, p.k_plus_1, p.scale, self.axis.recorded) \
             if dp is not None else float(on)
         j = self.axis.route_index(col, on)
+        self._entry.observe(j is not None, conf)
         if j is not None and conf < p.min_confidence:
             j = None
         tail = range(max(0, len(path.columns) - RECENT_ROWS), len(path.columns) - 1)

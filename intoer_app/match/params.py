@@ -82,6 +82,15 @@ class FlowParams:
     ``pace_switch_cost``: with ``window_memory``, each pace hypothesis keeps its own
         track; taking over from the cheapest track at another pace costs this (walks at
         0.5x / 2x keep their accuracy, a 1x walk stops flickering between paces).
+    ``entry_prior``, ``entry_free``, ``entry_after``: a walk that began away from the
+        route (``entry_after`` consecutive confident "off route" answers before any fix)
+        is heading for the route's start, so joining the route beyond its first
+        ``entry_free`` columns costs up to ``entry_prior``, rising over the next
+        ``entry_free`` columns, until one window after the first fix
+        (``match/route_entry.py``; online matcher only). A walk that starts on the
+        route, anywhere along it, is unaffected. Gardens Point night walk with the first
+        third of the route removed: first fix 36 -> 20 frames after reaching the start
+        (docs/guidance.md). 0 = the paper's free entry.
     ``fill_gaps``: where the route's timestamps jump (a camera drop-out, refused frames,
         a part cut out), put unrecorded columns into the graph so that a path crosses
         the gap at walking pace instead of in one step (``match/route_axis.py``). Needs
@@ -105,6 +114,9 @@ class FlowParams:
     window_memory: float = 3.0
     pace_switch_cost: float = 1.5
     still_cosine: float = 0.8
+    entry_prior: float = 0.5
+    entry_free: int = 10
+    entry_after: int = 10
 
     def __post_init__(self) -> None:
         if self.k_plus_1 < 1:
@@ -123,6 +135,8 @@ class FlowParams:
             raise ConfigError(f"match params: still_cosine must be in [0, 1], got {self.still_cosine}")
         if self.window_memory < 0 or self.pace_switch_cost < 0:
             raise ConfigError("match params: window_memory and pace_switch_cost must be >= 0")
+        if self.entry_prior < 0 or self.entry_free < 1 or self.entry_after < 1:
+            raise ConfigError("match params: entry_prior must be >= 0, entry_free and entry_after >= 1")
         if self.prior_frames < 0:
             raise ConfigError(f"match params: prior_frames must be >= 0, got {self.prior_frames}")
         if self.c != "auto" and not isinstance(self.c, (int, float)):
