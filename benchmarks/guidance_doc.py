@@ -34,14 +34,18 @@ def _walk_rows(results) -> str:
 
 def target_words(tot: dict) -> str:
     """Which of the issue's three targets this run meets, in words."""
-    pos, off, back = tot["position"], tot["off_within"], tot["back_within"]
+    pos, off, back, join = tot["position"], tot["off_within"], tot["back_within"], tot["join_within"]
     parts = [
         f"position claims {'met' if pos[0] == pos[1] else 'not met'} ({pos[0]}/{pos[1]})",
         f"off route within {gw.TARGET_OFF} {'met' if off[0] == off[1] else 'not met'} ({off[0]}/{off[1]})",
-        f"back on route within {gw.TARGET_BACK} {'met' if back[0] == back[1] else 'not met'} "
-        f"({back[0]}/{back[1]}; see \"What is still missed\")",
+        f"back on route within {gw.TARGET_BACK} of rejoining {'met' if back[0] == back[1] else 'not met'} "
+        f"({back[0]}/{back[1]})",
     ]
-    return "; ".join(parts) + "."
+    first = (f" The issue's target reads \"from rejoining\"; a walk that starts off the route "
+             f"rejoins nothing, and its first fix is reported beside the targets: within "
+             f"{gw.TARGET_BACK} frames on {join[0]} of {join[1]} walks (slowest {tot['join_max']}"
+             + ("; see \"What is still missed\")." if join[0] < join[1] else ")."))
+    return "; ".join(parts) + "." + first
 
 
 def render(results, tab: str, tot: dict, settings, sweep: str, matcher: str, matcher_id: str) -> str:
@@ -96,9 +100,13 @@ remapped onto the kept route frames with `GroundTruth.restrict` / `drop_db`.
 * **"Off route"** (and "Still off route"): correct when the query truly has no match.
   "False off route" counts the wrong ones.
 * **Delays**: from the first truly-off query frame (after being truly on) to the first
-  "off route", and from the first truly-on frame after an off part (or the walk's start,
-  when it starts off route) to the first "back on route"/"on route"; `0 f` = announced on
-  that very frame; "never" = not announced before the truth changed again.
+  "off route"; from the first truly-on frame after an off part to the first "back on
+  route" (a *rejoining*: the issue's "from rejoining to back on route"); and, on the walks
+  that start off the route (`*_first_third`), from the first truly-on frame to "On
+  route." (the walk's *first fix*: it has never been on the route, so nothing is
+  rejoined; reported against the same 10 frames). `0 f` = announced on that very frame;
+  "never" = not announced before the truth changed again. (Until this round the first
+  fixes were counted together with the rejoinings.)
 * **"off route" / "back on route" cues**: how often the state was announced (reminders
   not counted); with one truly-off part per walk, 1 / 1 is a calm stream, more is
   flip-flopping.
@@ -114,7 +122,9 @@ All walks together: position claims correct **{pct(tot['position'])}**, landmark
 **{pct(tot['landmark'])}**, "off route" within {gw.TARGET_OFF} frames of leaving:
 **{tot['off_within'][0]}/{tot['off_within'][1]}** (slowest {tot['off_max']} frames), "back on route"
 within {gw.TARGET_BACK} frames of rejoining: **{tot['back_within'][0]}/{tot['back_within'][1]}**
-(slowest {tot['back_max']} frames), false "off route" while truly on route: **{tot['false_off']}**.
+(slowest {tot['back_max']} frames), first fix within {gw.TARGET_BACK} frames of reaching the route
+(walks that start off it): **{tot['join_within'][0]}/{tot['join_within'][1]}** (slowest {tot['join_max']}
+frames), false "off route" while truly on route: **{tot['false_off']}**.
 
 Targets: 100 % of position claims correct, "off route" within 5 frames, "back on route"
 within 10. This run: {target_words(tot)}
@@ -136,14 +146,14 @@ landmarks): `docs/img/guidance_gp_detour_day.png`, `guidance_gp_detour_night.png
 Replayed through the policy (it is pure, so a replay is exactly what the pipeline says)
 on the recorded matcher answers of each version; same 12 walks, same scoring.
 
-| matcher | policy | position claims correct | landmark cues correct | off route within 5 f (slowest) | back on route within 10 f (slowest) | false off route |
+| matcher | policy | position claims correct | landmark cues correct | off route within 5 f (slowest) | back on route or first fix within 10 f, counted together (slowest) | false off route |
 |---|---|---|---|---|---|---|
 | free-start window (three rounds ago) | three rounds ago | 194/214 (91 %) | 79/82 | 2/6 (34) | 1/8 (35) | 2 |
 | free-start window | two rounds ago | 196/211 (93 %) | 79/82 | 3/6 (31) | 2/8 (35) | 3 |
 | window memory + route time axis (two rounds ago) | three rounds ago | 206/212 (97 %) | 82/82 | 5/6 (6) | 4/8 (36) | 1 |
 | window memory + route time axis (two rounds ago) | two rounds ago | 209/209 (100 %) | 81/81 | 6/6 (5) | 6/8 (36) | 1 |
 | + repeated views are not new evidence (last round) | two rounds ago | 208/208 (100 %) | 81/81 | 6/6 (5) | 7/8 (36) | 1 |
-| + a walk that began off the route enters at its start (this round) | two rounds ago | see "Results" | | | | |
+| + a walk that began off the route enters at its start (this round) | two rounds ago | 210/210 (100 %) | 82/82 | 6/6 (5) | 7/8 (20) | 1 |
 
 **This round: a walk that began away from the route enters it at its start**
 (`FlowParams.entry_prior` = 0.5, `entry_free` = 10, `entry_after` = 10;
@@ -229,8 +239,8 @@ The matcher's answers on these walks, as the policy sees them:
 
 {matcher}
 
-* `gp_first_third_night`: "On route." 20 frames after the night walk reaches the start of
-  the route (query 64; target 10). The matcher answers "off route" until query 81; from
+* `gp_first_third_night`: its first fix, "On route.", comes 20 frames after the night walk
+  reaches the start of the route (query 64; 10 wanted). The matcher answers "off route" until query 81; from
   82 it holds the true track, confident from 84. Before that there is nothing to find:
   at queries 64-76 the true route frames beat the hidden cost by 0.02 a frame on
   average, at most 0.06 (against the 0.3 it costs to join the route), while the same

@@ -17,8 +17,9 @@ dataset's ground truth (see ``docs/guidance.md`` for the definitions):
   is not behind the true range and at most ``landmark_ahead_s`` (at the recorded pace)
   plus the landmark-ahead frame count ahead of it;
 * "off route": correct when the query truly has no route match at that frame;
-* delays from the first truly-off frame to "off route" and from the first truly-on frame
-  after it (or the walk's start) to "back on route"/"on route".
+* delays from the first truly-off frame to "off route", from the first truly-on frame
+  after it to "back on route" (a rejoining), and, on a walk that starts off the route,
+  from its first truly-on frame to "On route." (its first fix).
 
 Frames are assumed ``FPS`` apart (Gardens Point frames are about 1 s apart in reality).
 Embeddings are cached in memory per image (the same real model output each time), so
@@ -282,12 +283,14 @@ def sweep(results: list[WalkResult], base: PolicySettings) -> list[tuple[str, di
 
 def sweep_table(rows: list[tuple[str, dict]]) -> str:
     out = ["| policy settings | position claims correct | landmark cues correct | off route within "
-           f"{TARGET_OFF} f (slowest) | back on route within {TARGET_BACK} f (slowest) | false off route |",
-           "|---|---|---|---|---|---|"]
+           f"{TARGET_OFF} f (slowest) | back on route within {TARGET_BACK} f (slowest) | first fix within "
+           f"{TARGET_BACK} f (slowest) | false off route |",
+           "|---|---|---|---|---|---|---|"]
     for name, t in rows:
         out.append(f"| {name} | {_pct(t['position'])} | {_pct(t['landmark'])} | {t['off_within'][0]}/"
                    f"{t['off_within'][1]} ({t['off_max']}) | {t['back_within'][0]}/{t['back_within'][1]} "
-                   f"({t['back_max']}) | {t['false_off']} |")
+                   f"({t['back_max']}) | {t['join_within'][0]}/{t['join_within'][1]} ({t['join_max']}) | "
+                   f"{t['false_off']} |")
     return "\n".join(out)
 
 
@@ -341,7 +344,10 @@ def score(r: WalkResult, s: PolicySettings) -> dict:
     leaves = [q for q in range(1, len(on)) if on[q - 1] and not on[q]]
     joins = [q for q in range(len(on)) if on[q] and (q == 0 or not on[q - 1])]
     off_delay = [_first_after(off_q, q, _next(joins, q)) for q in leaves]
-    back_delay = [_first_after(back_q, q, _next(leaves, q)) for q in joins if q > 0 or not on[0]]
+    # a rejoining follows a departure; a walk that starts off the route first *joins* it
+    # ("On route." after "Route not found yet."), which is its first fix, not a rejoining
+    back_delay = [_first_after(back_q, q, _next(leaves, q)) for q in joins if q > 0 and on[:q].any()]
+    join_delay = [_first_after(back_q, q, _next(leaves, q)) for q in joins if not on[:q].any() and not on[0]]
     # the walk's start when it starts on route: first "on route" knowledge (not spoken)
     first_fix = next((i for i, st in enumerate(r.state) if st == "on"), None)
     spoken = [h for h in r.heard if h.kind not in (CueKind.WHERE_AM_I.value,
@@ -368,6 +374,7 @@ def score(r: WalkResult, s: PolicySettings) -> dict:
         "false_off": sum(1 for q in off_q if on[min(q, len(on) - 1)]),
         "off_delay": off_delay,
         "back_delay": back_delay,
+        "join_delay": join_delay,
         "first_fix": first_fix,
         "longest_silence_on": silence,
         "longest_unlocalized_on": unloc,
@@ -410,7 +417,8 @@ def _delays(ds: list[int | None]) -> str:
 
 def table(results: list[WalkResult]) -> str:
     head = ("| walk | route / query frames | matcher P / R | position claims correct | "
-            "landmark cues correct | off route: delay | back on route: delay | false off route | "
+            "landmark cues correct | off route: delay | back on route: delay | first fix: delay | "
+            "false off route | "
             "\"off route\" / \"back on route\" cues | longest silence on route | "
             "longest unlocalized on route |")
     rows = [head, "|" + "---|" * (head.count("|") - 1)]
@@ -419,7 +427,8 @@ def table(results: list[WalkResult]) -> str:
         rows.append(
             f"| {r.walk.name} | {r.n_route} / {r.n_query} | {s['matcher_precision']:.2f} / "
             f"{s['matcher_recall']:.2f} | {_pct(s['position'])} | {_pct(s['landmark'])} | "
-            f"{_delays(s['off_delay'])} | {_delays(s['back_delay'])} | {s['false_off']} | "
+            f"{_delays(s['off_delay'])} | {_delays(s['back_delay'])} | {_delays(s['join_delay'])} | "
+            f"{s['false_off']} | "
             f"{s['state_cues'][0]} / {s['state_cues'][1]} | "
             f"{s['longest_silence_on'] / FPS:.0f} s | {s['longest_unlocalized_on'] / FPS:.0f} s |")
     return "\n".join(rows)
@@ -430,6 +439,7 @@ def totals(results: list[WalkResult]) -> dict:
     lm = [sum(r.scores["landmark"][i] for r in results) for i in (0, 1)]
     offd = [d for r in results for d in r.scores["off_delay"]]
     backd = [d for r in results for d in r.scores["back_delay"]]
+    joind = [d for r in results for d in r.scores["join_delay"]]
     return {
         "position": tuple(pos), "landmark": tuple(lm),
         "false_off": sum(r.scores["false_off"] for r in results),
@@ -437,6 +447,8 @@ def totals(results: list[WalkResult]) -> dict:
         "back_within": (sum(1 for d in backd if d is not None and d <= TARGET_BACK), len(backd)),
         "off_max": max((d for d in offd if d is not None), default=None),
         "back_max": max((d for d in backd if d is not None), default=None),
+        "join_within": (sum(1 for d in joind if d is not None and d <= TARGET_BACK), len(joind)),
+        "join_max": max((d for d in joind if d is not None), default=None),
     }
 
 
@@ -519,7 +531,8 @@ def main(argv=None) -> int:
             r = run_one(w, emb, settings, Path(td), params)
             results.append(r)
             print(f"{w.name}: {r.seconds:.0f} s, position {_pct(r.scores['position'])}, "
-                  f"off {r.scores['off_delay']}, back {r.scores['back_delay']}", file=sys.stderr,
+                  f"off {r.scores['off_delay']}, back {r.scores['back_delay']}, "
+                  f"first fix {r.scores['join_delay']}", file=sys.stderr,
                   flush=True)
             if a.verbose:
                 print(cue_log(r), file=sys.stderr)
@@ -530,7 +543,8 @@ def main(argv=None) -> int:
           f"{_pct(tot['landmark'])}, off route within {TARGET_OFF} f: {tot['off_within'][0]}/"
           f"{tot['off_within'][1]} (max {tot['off_max']}), back on route within {TARGET_BACK} f: "
           f"{tot['back_within'][0]}/{tot['back_within'][1]} (max {tot['back_max']}), "
-          f"false off route: {tot['false_off']}")
+          f"first fix within {TARGET_BACK} f: {tot['join_within'][0]}/{tot['join_within'][1]} "
+          f"(max {tot['join_max']}), false off route: {tot['false_off']}")
     wrong = [(r.walk.name, *x) for r in results for x in r.scores["wrong"]]
     if wrong:
         print("\nwrong cues:")

@@ -65,6 +65,27 @@ def test_off_route_delays_and_false_alarms():
     assert none["longest_silence_on"] == 30
 
 
+def test_a_walk_that_starts_off_the_route_has_a_first_fix_not_a_rejoining():
+    """Truly off for frames 0..14: "On route." at 21 is the first fix (6 frames), and the
+    later detour's "Back on route." is the only rejoining."""
+    q = np.arange(60)
+    lo, hi = np.clip(q - 2, 0, N_ROUTE - 1), np.clip(q + 2, 0, N_ROUTE - 1)
+    for a, b in ((0, 15), (30, 40)):
+        lo[a:b], hi[a:b] = -1, -1
+    w = gw.Walk("synthetic", Path("r"), Path("q"), Path("gt.csv"), (0, 60))
+    heard = [gw.Heard(21, "back_on_route", "On route.", 21),
+             gw.Heard(33, "off_route", "Off route.", None),
+             gw.Heard(44, "back_on_route", "Back on route.", 44)]
+    r = gw.WalkResult(w, N_ROUTE, 60, lo, hi, np.where(lo >= 0, q, -1), np.full(60, 0.9),
+                      ["on"] * 60, list(range(60)), heard, [], 0.0)
+    r.scores = s = gw.score(r, PolicySettings())
+    assert s["join_delay"] == [6] and s["back_delay"] == [4] and s["off_delay"] == [3]
+    tot = gw.totals([r])
+    assert tot["join_within"] == (1, 1) and tot["back_within"] == (1, 1)
+    # a walk that starts on the route has no first fix to score
+    assert walk_result([]).scores["join_delay"] == []
+
+
 def test_replay_policy_matches_a_live_policy():
     """Replaying recorded answers through the policy gives the cues the policy gives."""
     facts = RouteFacts("r", N_ROUTE, (Landmark(20, "door", "door 1"),),
