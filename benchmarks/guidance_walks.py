@@ -43,6 +43,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+import study_common as sc  # noqa: E402
 from intoer_app.capture.camera import frames as camera_frames  # noqa: E402
 from intoer_app.capture.replay import ImageFolderCamera  # noqa: E402
 from intoer_app.evaluation.metrics import GroundTruth, load_gt  # noqa: E402
@@ -493,16 +494,6 @@ def timeline_png(path: Path, r: WalkResult) -> None:
     cv2.imwrite(str(path), img)
 
 
-def _overrides(pairs: list[str], defaults) -> dict:
-    """KEY=VALUE strings -> fields of ``defaults``' dataclass, typed like its defaults."""
-    out = {}
-    for kv in pairs:
-        k, _, v = kv.partition("=")
-        kind = type(getattr(defaults, k))
-        out[k] = v.lower() in ("1", "true", "yes") if kind is bool else kind(v)
-    return out
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", default="", help="comma-separated walk names (default: all)")
@@ -521,7 +512,7 @@ def main(argv=None) -> int:
 
     from intoer_app.match.params import FlowParams
 
-    overrides, match_overrides = _overrides(a.set, PolicySettings()), _overrides(a.match, FlowParams())
+    overrides, match_overrides = sc.overrides(a.set, PolicySettings()), sc.overrides(a.match, FlowParams())
     settings, params = PolicySettings(**overrides), FlowParams(**match_overrides)
     emb = CachedEmbedder(Embedder())
     chosen = [w for w in walks() if not a.only or w.name in a.only.split(",")]

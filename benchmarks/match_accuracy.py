@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+import study_common as sc
 from intoer_app.embed.embedder import Embedder
 from intoer_app.embed.quality import FrameError
 from intoer_app.evaluation.descriptors import folder_rows
@@ -102,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--solver", default=None, choices=["ortools", "dp"])
     ap.add_argument("--still-cosine", type=float, default=None,
                     help="FlowParams.still_cosine (study (h); 1 = every frame counts)")
+    ap.add_argument("--match", action="append", default=[], metavar="KEY=VALUE",
+                    help="override any FlowParams field, e.g. entry_prior=0 (study (i))")
     a = ap.parse_args(argv)
     if not DATA.is_dir():
         print(f"datasets not found at {DATA}; nothing to measure", file=sys.stderr)
@@ -115,6 +118,7 @@ def main(argv: list[str] | None = None) -> int:
         params = params.with_(solver=a.solver)
     if a.still_cosine is not None:
         params = params.with_(still_cosine=a.still_cosine)
+    params = params.with_(**sc.overrides(a.match, params))
     emb = Embedder()
     print(f"kind={a.kind} params={params} model={emb.manifest_sha256[:12]}")
     print(f"{'pair':10s} {'N':>5s} {'c':>6s} {'P':>6s} {'R':>6s} {'F1':>6s} {'R@1':>6s} {'maxF1':>6s} {'P@R.8':>6s} {'conf':>5s} {'ms/q':>7s}  target")

@@ -125,6 +125,17 @@ def run(kind: str, db: np.ndarray, q: np.ndarray, gt, params=None, drop=None, va
     return m
 
 
+def overrides(pairs: list[str], defaults) -> dict:
+    """KEY=VALUE strings (``--match`` / ``--set`` of the benchmarks) -> fields of
+    ``defaults``' dataclass, typed like its defaults (a bool from 1/true/yes)."""
+    out = {}
+    for kv in pairs:
+        k, _, v = kv.partition("=")
+        kind = type(getattr(defaults, k))
+        out[k] = v.lower() in ("1", "true", "yes") if kind is bool else kind(v)
+    return out
+
+
 def write_json(path: Path, obj) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(obj, indent=1, default=lambda o: o.item() if hasattr(o, "item") else str(o)) + "\n")
