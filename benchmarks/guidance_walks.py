@@ -348,7 +348,7 @@ def score(r: WalkResult, s: PolicySettings) -> dict:
     # a rejoining follows a departure; a walk that starts off the route first *joins* it
     # ("On route." after "Route not found yet."), which is its first fix, not a rejoining
     back_delay = [_first_after(back_q, q, _next(leaves, q)) for q in joins if q > 0 and on[:q].any()]
-    join_delay = [_first_after(back_q, q, _next(leaves, q)) for q in joins if not on[:q].any() and not on[0]]
+    join_delay = [_first_after(back_q, q, _next(leaves, q)) for q in joins if q > 0 and not on[:q].any()]
     # the walk's start when it starts on route: first "on route" knowledge (not spoken)
     first_fix = next((i for i, st in enumerate(r.state) if st == "on"), None)
     spoken = [h for h in r.heard if h.kind not in (CueKind.WHERE_AM_I.value,
