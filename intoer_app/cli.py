@@ -14,7 +14,7 @@ import sys
 from intoer_app import __version__
 from intoer_app.errors import IntoerError
 
-COMMAND_MODULES = ["record", "navigate", "route", "model", "demo", "eval", "replay", "devices", "config"]
+COMMAND_MODULES = ["record", "navigate", "route", "model", "demo", "eval", "replay", "devices", "config", "bench"]
 
 
 def build_parser() -> argparse.ArgumentParser:
