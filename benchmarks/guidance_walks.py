@@ -44,9 +44,10 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 import study_common as sc  # noqa: E402
-from intoer_app.capture.camera import frames as camera_frames  # noqa: E402
-from intoer_app.capture.replay import ImageFolderCamera  # noqa: E402
-from intoer_app.evaluation.metrics import GroundTruth, load_gt  # noqa: E402
+import cv2  # noqa: E402
+
+from intoer_app.capture.frame import Frame  # noqa: E402
+from intoer_app.evaluation.protocols import FPS, WalkSpec, all_walks  # noqa: E402
 from intoer_app.nav.assemble import build_pipeline  # noqa: E402
 from intoer_app.nav.policy import PolicySettings  # noqa: E402
 from intoer_app.nav.walk import run_walk  # noqa: E402
@@ -56,52 +57,8 @@ from intoer_app.speak.cue import CueKind  # noqa: E402
 
 DATA = Path(os.environ.get("INTOER_DATASETS", REPO.parent / "shared" / "datasets"))
 GP = DATA / "gardens_point_walking"
-COR = DATA / "corridor"
-NL = DATA / "nordland_seqslam_64x32"
-FPS = 1.0  # assumed frame rate of every traverse (seconds per frame = 1 / FPS)
-LANDMARK_EVERY, LANDMARK_FIRST = 40, 20
 WHERE_EVERY = 10
 TARGET_OFF, TARGET_BACK = 5, 10  # frames
-
-
-@dataclass(frozen=True)
-class Walk:
-    """One route + one query walk. ``seg``: original frame range used from both traverses
-    (both aligned); ``drop``: original route frames [a, b) left out of the route."""
-
-    name: str
-    route_dir: Path
-    query_dir: Path
-    gt_csv: Path
-    seg: tuple[int, int]
-    drop: tuple[int, int] | None = None
-    route_end: int | None = None  # route = seg start .. route_end (exclusive) only
-    gt_in_route_numbering: bool = False  # GT csv already numbers the cut route
-    group: str = ""
-
-
-def walks() -> list[Walk]:
-    gpa, gpo = GP / "gt_aligned_pm2.csv", GP / "gt_offroute_db_first100.csv"
-    dl, dr, nr = GP / "day_left", GP / "day_right", GP / "night_right"
-    cor = (COR / "ref", COR / "query", COR / "gt_query_ref.csv")
-    nl = (NL / "summer", NL / "winter", NL / "gt_winter_summer.csv")
-    nl_seg = (202, 502)  # 300 frames past the dark start (as benchmarks/study_common.py)
-    out = []
-    for q, tag in ((dr, "day"), (nr, "night")):
-        out += [
-            Walk(f"gp_full_{tag}", dl, q, gpa, (0, 200), group="a"),
-            Walk(f"gp_detour_{tag}", dl, q, gpa, (0, 200), drop=(80, 120), group="a"),
-            Walk(f"gp_offroute_{tag}", dl, q, gpo, (0, 200), route_end=100,
-                 gt_in_route_numbering=True, group="b"),
-            Walk(f"gp_first_third_{tag}", dl, q, gpa, (0, 200), drop=(0, 66), group="c"),
-        ]
-    out += [
-        Walk("corridor_detour", *cor, (0, 111), drop=(44, 66), group="c"),
-        Walk("corridor_first_third", *cor, (0, 111), drop=(0, 37), group="c"),
-        Walk("nordland_detour", *nl, nl_seg, drop=(322, 382), group="c"),
-        Walk("nordland_first_third", *nl, nl_seg, drop=(202, 302), group="c"),
-    ]
-    return out
 
 
 class CachedEmbedder:
@@ -122,42 +79,23 @@ class CachedEmbedder:
         return getattr(self._inner, name)
 
 
-def seq_frames(folder: Path, keep) -> "iter":
-    """Frames of a folder whose sequence number is in ``keep`` (original indices)."""
-    keep = set(int(k) for k in keep)
-    for f in camera_frames(ImageFolderCamera(folder, fps=FPS)):
-        if f.seq in keep:
-            yield f
-        elif f.seq > max(keep):
-            return
+def spec_frames(folder: Path, frames: tuple[int, ...], times: np.ndarray,
+                noise: tuple[int, ...] = ()) -> "iter":
+    """The frames of an honest walk (``evaluation/protocols.py``): original frames of a
+    traverse folder, in the spec's order, on the spec's own clock, with sensor noise
+    where the walker stands still."""
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
+    for k, (i, t) in enumerate(zip(frames, times)):
+        image = cv2.imread(str(files[i]), cv2.IMREAD_COLOR)
+        if noise and noise[k] >= 0:
+            rng = np.random.default_rng(noise[k])
+            image = np.clip(image + rng.normal(0.0, 2.0, image.shape), 0, 255).astype(np.uint8)
+        yield Frame(seq=k, timestamp=float(t), image=image, source=str(files[i]))
 
 
-def route_frames(w: Walk) -> np.ndarray:
-    a, b = w.seg
-    idx = np.arange(a, w.route_end if w.route_end is not None else b)
-    if w.drop is not None:
-        idx = idx[(idx < w.drop[0]) | (idx >= w.drop[1])]
-    return idx
-
-
-def ground_truth(w: Walk, kept: np.ndarray) -> GroundTruth:
-    gt = load_gt(w.gt_csv)
-    a, b = w.seg
-    sub = GroundTruth(gt.lo[a:b], gt.hi[a:b])
-    if w.gt_in_route_numbering:
-        return sub
-    return sub.restrict(kept)
-
-
-def synthetic_landmarks(kept: np.ndarray, seg_start: int) -> list[Landmark]:
-    """A landmark every LANDMARK_EVERY original frames (on kept frames only)."""
-    out, k = [], 0
-    kept_set = set(kept.tolist())
-    for f in range(seg_start + LANDMARK_FIRST, int(kept.max()) - 2, LANDMARK_EVERY):
-        k += 1
-        if f in kept_set:
-            out.append(Landmark(int(f), "door", f"door {k}"))
-    return out
+def spec_landmarks(spec: WalkSpec) -> list[Landmark]:
+    """Synthetic landmarks ("door 1", ...) on the route (its own numbering)."""
+    return [Landmark(f, "door", f"door {k + 1}") for k, f in enumerate(spec.landmark_frames())]
 
 
 @dataclass
@@ -189,24 +127,23 @@ class WalkResult:
     facts: object = None  # the RouteFacts the policy saw
 
 
-def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path, params=None) -> WalkResult:
+def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path, params=None) -> WalkResult:
+    """Record the spec's route into a route file, then walk it through the product."""
     t0 = time.perf_counter()
-    kept = route_frames(w)
-    gt = ground_truth(w, kept)
-    lms = synthetic_landmarks(kept, w.seg[0])
+    gt = w.gt
     route_path = tmp / f"{w.name}.sqlite"
-    record_route(seq_frames(w.route_dir, kept), embedder, route_path, landmarks=lms,
-                 name=w.name, camera=f"folder:{w.route_dir}")
+    record_route(spec_frames(w.route_dir, w.route_frames, w.route_times), embedder, route_path,
+                 landmarks=spec_landmarks(w), name=w.name, camera=f"folder:{w.route_dir}")
     pipe = build_pipeline(route_path, embedder=embedder, policy=settings, params=params)
     policy = pipe.core.policy
-    qseq = list(range(*w.seg))
+    qseq = list(range(len(w.walk_frames)))
     state: list[str] = []
     position: list[int | None] = []
     heard: list[Heard] = []
     step = {"q": -1}
 
     def feed():
-        for f in seq_frames(w.query_dir, qseq):
+        for f in spec_frames(w.walk_dir, w.walk_frames, w.walk_times, w.walk_noise):
             if step["q"] >= 0:
                 state.append(policy.state)
                 position.append(policy.position)
@@ -226,7 +163,7 @@ def run_one(w: Walk, embedder, settings: PolicySettings, tmp: Path, params=None)
     conf = np.array([s.match.confidence if s.match else 0.0 for s in log.steps])
     if len(pred) != len(gt):
         raise SystemExit(f"{w.name}: {len(pred)} walk steps for {len(gt)} GT rows")
-    res = WalkResult(w, len(kept), len(pred), gt.lo, gt.hi, pred, conf, state, position,
+    res = WalkResult(w, len(w.route_frames), len(pred), gt.lo, gt.hi, pred, conf, state, position,
                      heard, list(pipe.route.landmarks), time.perf_counter() - t0)
     res.matches = [s.match for s in log.steps]
     res.facts = policy.route
@@ -297,6 +234,8 @@ def sweep_table(rows: list[tuple[str, dict]]) -> str:
 
 # ----------------------------------------------------------------------------- scoring
 POSITION_KINDS = {CueKind.PROGRESS.value, CueKind.BACK_ON_ROUTE.value, CueKind.ARRIVED.value}
+# cues that tell the user they are at or near a place on the route
+PLACE_KINDS = POSITION_KINDS | {CueKind.LANDMARK_AHEAD.value, CueKind.LANDMARK_REACHED.value}
 
 
 def score(r: WalkResult, s: PolicySettings) -> dict:
@@ -356,6 +295,14 @@ def score(r: WalkResult, s: PolicySettings) -> dict:
     spoken_q = {h.q for h in spoken}
     silence = _longest(on, lambda q: q not in spoken_q)
     unloc = _longest(on, lambda q: r.state[q] != "on")
+    # after "Off route." was due (TARGET_OFF frames into a departure), no truly-off frame
+    # may get a position, and nothing that states a place may be said while truly off
+    due = np.zeros(len(on), bool)
+    for q in leaves + ([0] if len(on) and not on[0] else []):
+        end = _next(joins, q) or len(on)
+        due[min(q + TARGET_OFF, end):end] = True
+    claimed_off = int(((r.pred >= 0) & due).sum())
+    placed_off = sum(1 for h in r.heard if not on[min(h.q, len(on) - 1)] and h.kind in PLACE_KINDS)
     pred_ok = (r.pred >= 0) & on & (r.pred >= lo) & (r.pred <= hi)
     rej = r.pred < 0
     sure = (r.pred >= 0) & (r.conf >= s.min_confidence)
@@ -379,8 +326,11 @@ def score(r: WalkResult, s: PolicySettings) -> dict:
         "first_fix": first_fix,
         "longest_silence_on": silence,
         "longest_unlocalized_on": unloc,
-        "matcher_precision": float(pred_ok.sum() / max(1, (r.pred >= 0).sum())),
-        "matcher_recall": float(pred_ok.sum() / max(1, on.sum())),
+        "matcher_precision": (prec := float(pred_ok.sum() / max(1, (r.pred >= 0).sum()))),
+        "matcher_recall": (rec := float(pred_ok.sum() / max(1, on.sum()))),
+        "matcher_f1": 2 * prec * rec / (prec + rec) if prec + rec > 0 else 0.0,
+        "claimed_off_after_due": claimed_off,
+        "placed_while_off": placed_off,
         "wrong": [(h.q, h.kind, h.text, h.why) for h in r.heard if h.verdict == "wrong"],
     }
 
@@ -432,6 +382,45 @@ def table(results: list[WalkResult]) -> str:
             f"{s['false_off']} | "
             f"{s['state_cues'][0]} / {s['state_cues'][1]} | "
             f"{s['longest_silence_on'] / FPS:.0f} s | {s['longest_unlocalized_on'] / FPS:.0f} s |")
+    return "\n".join(rows)
+
+
+PACE_PROTOCOLS = ("pace_1", "pace_0.5", "pace_0.67", "pace_1.5", "pace_2", "pace_var", "stops")
+
+
+def meets(r: WalkResult) -> list[str]:
+    """The issue's targets this walk misses (empty = all met)."""
+    s, miss = r.scores, []
+    if r.walk.protocol in PACE_PROTOCOLS:
+        if s["matcher_precision"] < 0.97:
+            miss.append(f"P {s['matcher_precision'] - 0.97:+.3f}")
+        if s["matcher_f1"] < 0.95:
+            miss.append(f"F1 {s['matcher_f1'] - 0.95:+.3f}")
+    if any(d is None or d > TARGET_OFF for d in s["off_delay"]):
+        miss.append("off late")
+    if any(d is None or d > TARGET_BACK for d in s["back_delay"]):
+        miss.append("back late")
+    if s["claimed_off_after_due"]:
+        miss.append(f"{s['claimed_off_after_due']} claimed off")
+    if s["placed_while_off"]:
+        miss.append(f"{s['placed_while_off']} place cues off")
+    if s["false_off"]:
+        miss.append(f"{s['false_off']} false off")
+    return miss
+
+
+def targets_table(results: list[WalkResult]) -> str:
+    """One row per walk: the figures the honest-walk targets are stated in."""
+    rows = ["| walk | set | P | R | F1 | off route delay | back on delay | positions while truly off "
+            "(after due) | place cues while off | false off route | misses |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        s = r.scores
+        d = lambda ds: ", ".join("never" if x is None else str(x) for x in ds) or "–"  # noqa: E731
+        rows.append(f"| {r.walk.name} | {'tune' if r.walk.tune else 'report'} | "
+                    f"{s['matcher_precision']:.3f} | {s['matcher_recall']:.3f} | {s['matcher_f1']:.3f} | "
+                    f"{d(s['off_delay'])} | {d(s['back_delay'])} | {s['claimed_off_after_due']} | "
+                    f"{s['placed_while_off']} | {s['false_off']} | {'; '.join(meets(r)) or 'met'} |")
     return "\n".join(rows)
 
 
@@ -497,6 +486,8 @@ def timeline_png(path: Path, r: WalkResult) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--only", default="", help="comma-separated walk names (default: all)")
+    ap.add_argument("--dataset", default="", help="comma-separated datasets (gp_day, gp_night, corridor, nordland)")
+    ap.add_argument("--protocol", default="", help="comma-separated protocols (pace_0.5, detour, ...)")
     ap.add_argument("--no-docs", action="store_true", help="print only; leave docs/ alone")
     ap.add_argument("-v", "--verbose", action="store_true", help="print every cue, scored")
     ap.add_argument("--json", type=Path, default=Path("/tmp/intoer_guidance.json"))
@@ -515,7 +506,9 @@ def main(argv=None) -> int:
     overrides, match_overrides = sc.overrides(a.set, PolicySettings()), sc.overrides(a.match, FlowParams())
     settings, params = PolicySettings(**overrides), FlowParams(**match_overrides)
     emb = CachedEmbedder(Embedder())
-    chosen = [w for w in walks() if not a.only or w.name in a.only.split(",")]
+    chosen = [w for w in all_walks(DATA) if (not a.only or w.name in a.only.split(","))
+              and (not a.dataset or w.dataset in a.dataset.split(","))
+              and (not a.protocol or w.protocol in a.protocol.split(","))]
     results = []
     with tempfile.TemporaryDirectory(prefix="intoer_guidance_") as td:
         for w in chosen:
@@ -529,6 +522,8 @@ def main(argv=None) -> int:
                 print(cue_log(r), file=sys.stderr)
     tab = table(results)
     tot = totals(results)
+    print(targets_table(results))
+    print()
     print(tab)
     print(f"\nall walks: position claims {_pct(tot['position'])}, landmark cues "
           f"{_pct(tot['landmark'])}, off route within {TARGET_OFF} f: {tot['off_within'][0]}/"
@@ -573,15 +568,37 @@ def matcher_table(results: list[WalkResult]) -> str:
     return "\n".join(out)
 
 
-def write_docs(results, tab, tot, settings, sw) -> None:
-    from guidance_doc import render  # benchmarks/guidance_doc.py: the page around the numbers
+def summary_table(results: list[WalkResult]) -> str:
+    """Per protocol, over the datasets: mean F1 and the worst walk, tuning set apart."""
+    rows = ["| protocol | tuning set (gp_day) F1 | report-only F1 (gp_night / corridor / nordland) | walks meeting every target |",
+            "|---|---|---|---|"]
+    protos = list(dict.fromkeys(r.walk.protocol for r in results))
+    for pr in protos:
+        sel = [r for r in results if r.walk.protocol == pr]
+        tune = [f"{r.scores['matcher_f1']:.3f}" for r in sel if r.walk.tune]
+        rep = {r.walk.dataset: [] for r in sel if not r.walk.tune}
+        for r in sel:
+            if not r.walk.tune:
+                rep[r.walk.dataset].append(f"{r.scores['matcher_f1']:.3f}")
+        met = sum(1 for r in sel if not meets(r))
+        rows.append(f"| {pr} | {', '.join(tune) or '–'} | "
+                    f"{' / '.join(', '.join(v) for v in rep.values()) or '–'} | {met}/{len(sel)} |")
+    return "\n".join(rows)
 
-    for r in results:
-        if r.walk.name in ("gp_detour_day", "gp_detour_night", "gp_offroute_night",
-                           "gp_first_third_night"):
-            timeline_png(REPO / "docs" / "img" / f"guidance_{r.walk.name}.png", r)
-    (REPO / "docs" / "guidance.md").write_text(
-        render(results, tab, tot, settings, sw, matcher_table(results), matcher_id()))
+
+def write_docs(results, tab, tot, settings, sw) -> None:
+    """``docs/honest_walks.md``: the page around the numbers (text in honest_doc.md.in)."""
+    from datetime import date
+
+    tmpl = (REPO / "benchmarks" / "honest_doc.md.in").read_text(encoding="utf-8")
+    page = tmpl.format(date=date.today().isoformat(), matcher=matcher_id(),
+                       summary=summary_table(results), targets=targets_table(results),
+                       details=tab, matcher_table=matcher_table(results),
+                       totals=(f"position claims {_pct(tot['position'])}, landmark cues {_pct(tot['landmark'])}, "
+                               f"off route within {TARGET_OFF} f: {tot['off_within'][0]}/{tot['off_within'][1]}, "
+                               f"back on route within {TARGET_BACK} f: {tot['back_within'][0]}/"
+                               f"{tot['back_within'][1]}, false off route: {tot['false_off']}"))
+    (REPO / "docs" / "honest_walks.md").write_text(page, encoding="utf-8")
 
 
 if __name__ == "__main__":

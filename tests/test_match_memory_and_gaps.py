@@ -104,7 +104,8 @@ def test_a_cut_out_part_that_looks_like_what_follows_is_off_route_with_the_time_
     the cut (a long uniform facade). Without times the graph steps over the cut onto
     those look-alikes at once; with the recording's times it must cross 30 s of
     unrecorded route first and says "off route" meanwhile (it may reach the look-alikes
-    early: at most 3 route frames per frame)."""
+    early: at most 3 route frames per frame, or by relocalizing, at the bounded price
+    ``relocalize_cost``, once they have been consistent for long enough)."""
     rng = np.random.default_rng(6)
     full = smooth_walk(rng, 100)
     kept = np.r_[np.arange(0, 30), np.arange(60, 100)]
@@ -120,7 +121,7 @@ def test_a_cut_out_part_that_looks_like_what_follows_is_off_route_with_the_time_
         return [None if r.route_index is None else int(kept[r.route_index]) for r in res]
 
     with_axis, without = answers(kept.astype(float)), answers(None)
-    first = range(30, 45)  # the first 15 frames off the recorded route
+    first = range(30, 40)  # the first 10 frames off the recorded route
     assert all(without[q] is not None for q in first)  # straight onto the look-alikes
     assert all(with_axis[q] is None for q in first)
     # before the cut and once the look-alikes have been walked past, the route is found

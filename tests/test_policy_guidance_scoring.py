@@ -12,9 +12,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import guidance_walks as gw  # noqa: E402
 from intoer_app.match.result import MatchResult  # noqa: E402
 from intoer_app.nav.policy import PolicySettings, RouteFacts  # noqa: E402
+from intoer_app.evaluation.metrics import GroundTruth  # noqa: E402
+from intoer_app.evaluation.protocols import WalkSpec  # noqa: E402
 from intoer_app.route.model import Landmark  # noqa: E402
 
 N_ROUTE = 60
+
+
+def _spec(lo: np.ndarray, hi: np.ndarray) -> WalkSpec:
+    """A 60-frame walk on a 60-frame route with the given ground truth."""
+    return WalkSpec("synthetic", "synthetic", "detour", Path("r"), Path("q"), tuple(range(N_ROUTE)),
+                    tuple(range(len(lo))), GroundTruth(lo, hi))
 
 
 def walk_result(heard: list[gw.Heard], off: range = range(30, 40)) -> gw.WalkResult:
@@ -23,7 +31,7 @@ def walk_result(heard: list[gw.Heard], off: range = range(30, 40)) -> gw.WalkRes
     lo, hi = np.clip(q - 2, 0, N_ROUTE - 1), np.clip(q + 2, 0, N_ROUTE - 1)
     lo[list(off)], hi[list(off)] = -1, -1
     pred = np.where(lo >= 0, q, -1)
-    w = gw.Walk("synthetic", Path("r"), Path("q"), Path("gt.csv"), (0, 60))
+    w = _spec(lo, hi)
     lms = [Landmark(20, "door", "door 1"), Landmark(50, "door", "door 2")]
     r = gw.WalkResult(w, N_ROUTE, 60, lo, hi, pred, np.full(60, 0.9), ["on"] * 60,
                       list(range(60)), heard, lms, 0.0)
@@ -72,7 +80,7 @@ def test_a_walk_that_starts_off_the_route_has_a_first_fix_not_a_rejoining():
     lo, hi = np.clip(q - 2, 0, N_ROUTE - 1), np.clip(q + 2, 0, N_ROUTE - 1)
     for a, b in ((0, 15), (30, 40)):
         lo[a:b], hi[a:b] = -1, -1
-    w = gw.Walk("synthetic", Path("r"), Path("q"), Path("gt.csv"), (0, 60))
+    w = _spec(lo, hi)
     heard = [gw.Heard(21, "back_on_route", "On route.", 21),
              gw.Heard(33, "off_route", "Off route.", None),
              gw.Heard(44, "back_on_route", "Back on route.", 44)]
@@ -99,3 +107,15 @@ def test_replay_policy_matches_a_live_policy():
     assert kinds[0] == "started" and "off_route" in kinds and "back_on_route" in kinds
     assert out.scores["off_delay"][0] is not None and out.scores["off_delay"][0] <= 5
     assert out.scores["false_off"] == 0
+
+
+def test_positions_and_place_cues_while_truly_off_are_counted_after_off_route_was_due():
+    """A matcher that carries its path through a detour: every truly-off frame from
+    the 6th on (frames 35..39) is a position it should not have given, and a landmark
+    cue during the detour is a place cue while off."""
+    r = walk_result([gw.Heard(33, "landmark_reached", "Reached door 2.", 33)])
+    assert r.scores["claimed_off_after_due"] == 0 and r.scores["placed_while_off"] == 1
+    r.pred = np.arange(60)  # a position for every frame, the detour included
+    r.scores = gw.score(r, PolicySettings())
+    assert r.scores["claimed_off_after_due"] == 5
+    assert gw.meets(r) and "5 claimed off" in "; ".join(gw.meets(r))

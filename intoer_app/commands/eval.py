@@ -83,7 +83,7 @@ def flow_params(args):
     from intoer_app.match.params import FlowParams
 
     changes = {k: getattr(args, k) for k in ("c", "k_plus_1", "window", "prior_frames", "ratio",
-                                             "min_confidence", "f", "solver", "window_memory")
+                                             "min_confidence", "f", "solver", "relocalize_cost")
                if getattr(args, k, None) is not None}
     try:
         return FlowParams().with_(**changes)

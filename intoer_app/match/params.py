@@ -45,18 +45,41 @@ class FlowParams:
         summer frame 26 times and held it 11 frames past the rejoining: Nordland F1
         0.977 -> 0.986 (docs/accuracy.md, study (h)). Walking frames on Gardens Point
         stay below 0.8 (median 0.33): nothing there changes. 1 = every frame counts.
-    ``paces``: the walk's pace relative to the recording is unknown (the user may walk
-        slower, or the camera run at another frame rate), so each window is solved once
-        per pace hypothesis (route frames per query frame) with the motion prior centred
-        on it, and the cheapest solution wins. Without this a pace-1 prior broke walks
-        replayed at 0.5x or 2x (F1 0.2-0.6 on Gardens Point).
-    ``pace_prior``: cost added to a window explained at a pace other than 1 (the
-        recording's), so the permissive half-integer paces only win when the walk really
-        is slower or faster, not to let a path wiggle onto look-alike frames.
+    ``paces``: the walk's pace relative to the recording (route seconds per walk
+        second) is unknown -- a blind pedestrian with a cane usually walks slower than
+        the helper who recorded the route, and speeds up and slows down -- so the online
+        matcher keeps one track per pace hypothesis, each with its own motion prior
+        centred on ``pace * dt / spacing`` route frames, from the frames' own
+        timestamps (``match/stream.py``). 0.5..2 in quarter steps where it matters most
+        (0.75, 1.25: the 0.67x honest walk went F1 0.60 -> 0.85 on Gardens Point day,
+        the tuning set; docs/honest_walks.md).
+    ``subdivide``: route columns per recorded frame (``online.SubColumns``). At 4, each
+        pace in ``paces`` advances a whole number of columns per frame, so no track
+        can drift at another pace for free (with whole frames pace 1.5 alternated steps
+        1 and 2 at no cost and followed a 2x walk lagging behind it: Gardens Point day
+        2x F1 0.70 -> 0.90-0.96, 0.5x 0.74 -> 0.90; tuning set).
+    ``pace_prior``: offline matcher only: cost added to a whole walk explained at a pace
+        other than 1.
+    ``pace_cost``: online: cost per walk second of a track at a pace other than the
+        recording's (0.025: what the sliding window of 30 frames charged per frame
+        before, kept; not tuned).
+    ``pace_switch_cost``: online: a track that changes pace by dv pays
+        ``pace_switch_cost * dv`` (1.5 kept from the sliding window; 0.2 and 0.5 were
+        tried on the tuning set and lost 0.05-0.25 F1 on constant paces for at most
+        +0.1 on the varying pace).
+    ``relocalize_cost``: online: every node's path cost is capped at this much above the
+        cheapest node, so a walker who skipped part of the route is found again at a
+        bounded price (the sliding window's ``window_memory`` cap, 3.0, applied every
+        frame). 8.0: the same figures as 3.0 on every tuning walk, and a recording gap
+        whose walked part resembles what follows stays "off route" 10+ frames longer
+        (tests/test_match_memory_and_gaps.py).
+    ``confidence_tau``: distance units of the confidence scale (``online`` module doc;
+        0.2 = three frames of clear evidence give 0.95), kept from the first design.
     ``switch_cost``: extra cost on edges between a matching and a hidden node, so that
         leaving or rejoining the route takes a few frames of evidence, not one odd frame.
     ``f``: units of flow (the paper uses 1; 1 gives a single path).
-    ``window``: query frames in the online sliding window.
+    ``window``: query frames after the first fix during which the entry prior stays
+        (``route_entry``).
     ``prior_frames``: weight, in pseudo-frames, of the route's own statistics used as the
         prior of the query's running mean/std until the walk has given real frames.
     ``ratio``: ratio-test threshold of the single-frame matcher (best/second-best distance
@@ -71,17 +94,6 @@ class FlowParams:
         valid for ``f == 1``; tests check both against exhaustive enumeration). One unit
         of flow through a DAG is a shortest path, and the DP solves it in 1-8 ms per
         frame where OR-Tools takes 30 ms (N=200) to 440 ms (N=1788) at W=20.
-    ``window_memory``: a window that slides on starts where the previous one said the
-        walk was (its cheapest ways into the new first row), instead of the paper's free
-        start, relative costs capped at this value (0 = free start). With a free start
-        every window may explain its 30 frames from scratch -- e.g. as "off route, then
-        the look-alike frames after a cut" on a night walk whose true matches are barely
-        below ``c`` -- and forgets which pace it had settled on. The cap is the price of
-        relocalizing anywhere else. Gardens Point day pair F1 0.956 -> 0.997, off-route
-        file precision 0.83 -> 0.98 (docs/accuracy.md, study (g)).
-    ``pace_switch_cost``: with ``window_memory``, each pace hypothesis keeps its own
-        track; taking over from the cheapest track at another pace costs this (walks at
-        0.5x / 2x keep their accuracy, a 1x walk stops flickering between paces).
     ``entry_prior``, ``entry_free``, ``entry_after``: a walk that began away from the
         route (``entry_after`` consecutive confident "off route" answers before any fix)
         is heading for the route's start, so joining the route beyond its first
@@ -100,7 +112,7 @@ class FlowParams:
     c: float | Literal["auto"] = "auto"
     k_plus_1: int = 4
     step_penalty: float = 0.2
-    paces: tuple[float, ...] = (0.5, 1.0, 1.5, 2.0)
+    paces: tuple[float, ...] = (0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
     pace_prior: float = 0.75
     switch_cost: float = 0.3
     f: int = 1
@@ -111,12 +123,15 @@ class FlowParams:
     scale: int = 1000
     solver: Literal["ortools", "dp"] = "dp"
     fill_gaps: bool = True
-    window_memory: float = 3.0
     pace_switch_cost: float = 1.5
     still_cosine: float = 0.8
     entry_prior: float = 0.5
     entry_free: int = 10
     entry_after: int = 10
+    pace_cost: float = 0.025
+    relocalize_cost: float = 8.0
+    confidence_tau: float = 0.2
+    subdivide: int = 4
 
     def __post_init__(self) -> None:
         if self.k_plus_1 < 1:
@@ -133,8 +148,10 @@ class FlowParams:
             raise ConfigError(f"match params: window must be >= 1, got {self.window}")
         if not 0.0 <= self.still_cosine <= 1.0:
             raise ConfigError(f"match params: still_cosine must be in [0, 1], got {self.still_cosine}")
-        if self.window_memory < 0 or self.pace_switch_cost < 0:
-            raise ConfigError("match params: window_memory and pace_switch_cost must be >= 0")
+        if self.relocalize_cost < 0 or self.pace_switch_cost < 0 or self.pace_cost < 0:
+            raise ConfigError("match params: relocalize_cost, pace_cost and pace_switch_cost must be >= 0")
+        if self.subdivide < 1 or not self.confidence_tau > 0:
+            raise ConfigError("match params: subdivide must be >= 1 and confidence_tau > 0")
         if self.entry_prior < 0 or self.entry_free < 1 or self.entry_after < 1:
             raise ConfigError("match params: entry_prior must be >= 0, entry_free and entry_after >= 1")
         if self.prior_frames < 0:

@@ -1,0 +1,193 @@
+"""The paper's graph solved as a stream: one forward step per query frame.
+
+The min-cost flow of seed 002 (``match/flow.py``) over a window of query rows is, for one
+unit of flow, a shortest path through a layered DAG: per query row, a matching and a
+hidden node for every route column. A shortest path through a layered DAG is computed
+row by row, and the cost of the cheapest path ending in each node of the newest row is
+all that the next row needs. So instead of re-solving a window of W rows for every new
+frame, the matcher keeps those per-node costs and advances them by one row per frame:
+O(paces x N x K) work per frame whatever the window, the route's whole past is
+remembered, and the path of the last few frames comes from a fixed-lag backtrace.
+
+State, per pace hypothesis p and route column j: ``m[p, j]`` the cheapest way to be
+matched at j now, ``h[p, j]`` to be off route "beside" j (the hidden node). One step, with
+the new frame's distance row ``d`` and hidden costs ``c``:
+
+    m'[p, j] = d[j] + min( min_s m[p, j - s] + step[p, s],
+                           min_s h[p, j - s] + switch + entry[j] )
+    h'[p, j] = c[j] + min( min_s h[p, j - s], min_s m[p, j - s] + switch )
+
+then each pace may take over from another pace at the same node (``pace_switch``, in
+proportion to the change of pace, so a walker who slows down or speeds up is followed),
+a pace other than the recording's pays ``pace_cost`` for the frame, and every cost is
+taken relative to the cheapest node and capped at ``relocalize`` (any node can be
+reached at that price: a walker who skipped part of the route, or was carried elsewhere,
+is found again). Without the cap and the pace coupling this is exactly the paper's
+graph with the motion prior, solved as OR-Tools' min-cost flow (``tests/test_match_stream.py``
+checks cost and path against ``flow.solve_ortools``).
+
+Motion in time, not frames: ``step[p, s]`` is the motion prior around the expected
+advance ``e = pace_p * dt / spacing`` route frames, from the frames' own timestamps
+(``dt``) and the route's recording spacing, so a walk at 4 frames/s on a route recorded
+at 10 frames/s moves 2.5 columns per frame at pace 1, and dropped frames simply make a
+longer step.
+
+All costs are integers (``scale`` per distance unit) so that ties break one way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+BIG = np.iinfo(np.int64).max // 8
+
+
+def expected_steps(paces: np.ndarray, dt: float, spacing: float) -> np.ndarray:
+    """Route columns a walker at each pace covers in ``dt`` seconds."""
+    return np.asarray(paces, np.float64) * max(dt, 0.0) / spacing
+
+
+def step_costs(expected: np.ndarray, penalty: float, still: float, scale: int,
+               max_step: int) -> np.ndarray:
+    """Integer (P, K) motion prior: ``penalty * (|s - e| - min_s |s - e|)`` for advances
+    ``s = 0..K-1``, so walking on at the expected advance is free and a half step lets
+    its two neighbours tie. ``still`` (0..1, from ``similarity.novelty``): how much this
+    frame repeats the last view; a repeated view makes standing still free too."""
+    k = int(min(max_step, np.ceil(expected.max()) + 2))
+    s = np.arange(max(k, 2), dtype=np.float64)
+    d = np.abs(s[None, :] - expected[:, None])
+    cost = penalty * (d - d.min(axis=1, keepdims=True))
+    if still > 0:
+        cost[:, 0] = (1.0 - still) * cost[:, 0]
+    return np.rint(cost * scale).astype(np.int64)
+
+
+def shift_min(b: np.ndarray, sc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """min over s of ``b[:, j - s] + sc[:, s]`` (j - s >= 0) and the s that gives it
+    (smallest s on ties), for b (P, N) and sc (P, K)."""
+    p, n = b.shape
+    best = b + sc[:, :1]
+    arg = np.zeros((p, n), np.uint8)
+    for s in range(1, min(sc.shape[1], n)):
+        cand = b[:, :-s] + sc[:, s:s + 1]
+        better = cand < best[:, s:]
+        best[:, s:] = np.where(better, cand, best[:, s:])
+        arg[:, s:] = np.where(better, s, arg[:, s:])
+    return np.minimum(best, BIG), arg
+
+
+@dataclass
+class Pointers:
+    """How each node of one row was reached: the advance ``s`` from the previous row
+    and the previous state (``m_from_m``: matched before), the pace the node took over
+    from, and where the relocalization cap replaced the cost."""
+
+    s_m: np.ndarray  # (P, N) uint8, advance into the matched node
+    s_h: np.ndarray  # (P, N) uint8, advance into the hidden node
+    m_from_m: np.ndarray  # (P, N) bool
+    h_from_m: np.ndarray  # (P, N) bool
+    pace_m: np.ndarray  # (P, N) uint8: pace whose node this one took over
+    pace_h: np.ndarray
+    jump_m: np.ndarray | None  # (P, N) bool: cost replaced by the cap (None: no cap)
+    jump_h: np.ndarray | None
+    best: tuple[int, int, bool]  # the previous row's cheapest node (pace, column, matched)
+
+
+@dataclass
+class StreamState:
+    """Per-node path costs of the newest row (integer, relative to its cheapest node)."""
+
+    m: np.ndarray  # (P, N) int64
+    h: np.ndarray  # (P, N) int64
+    base: int = 0  # what was taken off to make the costs relative (their absolute level)
+
+    def best(self) -> tuple[int, int, bool]:
+        """Cheapest node (pace, column, matched); on a tie matched beats hidden only when
+        strictly cheaper (the graph's rule: ties go to "off route"), then lowest pace and
+        column."""
+        pm, jm = np.unravel_index(int(np.argmin(self.m)), self.m.shape)
+        ph, jh = np.unravel_index(int(np.argmin(self.h)), self.h.shape)
+        if self.m[pm, jm] < self.h[ph, jh]:
+            return int(pm), int(jm), True
+        return int(ph), int(jh), False
+
+
+def first_row(d: np.ndarray, c: np.ndarray, n_paces: int, pace_cost: np.ndarray,
+              entry: np.ndarray) -> StreamState:
+    """The paper's free start: every node of the first row costs its own node."""
+    m = np.broadcast_to(d + entry, (n_paces, d.size)) + pace_cost[:, None]
+    h = np.broadcast_to(c, (n_paces, d.size)) + pace_cost[:, None]
+    return StreamState(np.array(m, np.int64), np.array(h, np.int64))
+
+
+def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switch: int,
+            entry: np.ndarray, pace_cost: np.ndarray, pace_switch: np.ndarray | None,
+            relocalize: int | None) -> tuple[StreamState, Pointers]:
+    """One query row (see the module doc). ``d``, ``c``, ``entry``: integer (N,) costs
+    of the new row's matching nodes, hidden nodes and of joining the route at each
+    column; ``sc`` (P, K) the motion prior; ``pace_cost`` (P,) this frame's price of
+    each pace; ``pace_switch`` (P, P) integer cost of a track at one pace continuing at
+    another, None = paces never exchange; ``relocalize`` None = no cap."""
+    free = np.zeros((sc.shape[0], sc.shape[1]), np.int64)
+    mm, a_mm = shift_min(st.m, sc)
+    hm, a_hm = shift_min(st.h + switch, free)
+    hm = hm + entry[None, :]
+    mh, a_mh = shift_min(st.m + switch, free)
+    hh, a_hh = shift_min(st.h, free)
+    from_m = mm <= hm
+    m = np.minimum(d[None, :] + np.where(from_m, mm, hm), BIG)
+    s_m = np.where(from_m, a_mm, a_hm)
+    h_from_m = mh < hh
+    h = np.minimum(c[None, :] + np.where(h_from_m, mh, hh), BIG)
+    s_h = np.where(h_from_m, a_mh, a_hh)
+    n_p = m.shape[0]
+    pace_m = np.broadcast_to(np.arange(n_p, dtype=np.uint8)[:, None], m.shape).copy()
+    pace_h = pace_m.copy()
+    if pace_switch is not None and n_p > 1:
+        m, pace_m = _take_over(m, pace_m, pace_switch)
+        h, pace_h = _take_over(h, pace_h, pace_switch)
+    m = m + pace_cost[:, None]
+    h = h + pace_cost[:, None]
+    lo = min(int(m.min()), int(h.min()))
+    m, h = m - lo, h - lo
+    jump_m = jump_h = None
+    if relocalize is not None:
+        jump_m, jump_h = m > relocalize, h > relocalize
+        m, h = np.minimum(m, relocalize), np.minimum(h, relocalize)
+    return StreamState(m, h, st.base + lo), Pointers(s_m.astype(np.uint8), s_h.astype(np.uint8), from_m,
+                                       h_from_m, pace_m, pace_h, jump_m, jump_h, st.best())
+
+
+def _take_over(x: np.ndarray, src: np.ndarray, switch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each pace's node may take another pace's cost at the same node plus
+    ``switch[from, to]``; returns the costs and, per node, the pace it now continues."""
+    out, arg = x.copy(), src.copy()
+    for q in range(x.shape[0]):
+        for p in range(x.shape[0]):
+            if p != q:
+                cand = x[q] + switch[q, p]
+                take = cand < out[p]
+                out[p] = np.where(take, cand, out[p])
+                arg[p] = np.where(take, q, arg[p])
+    return out, arg
+
+
+def backtrace(ptrs: list[Pointers], end: tuple[int, int, bool]) -> list[tuple[int, int, bool]]:
+    """Nodes (pace, column, matched) of the path ending at ``end`` in the newest row,
+    oldest first, one per row in ``ptrs`` plus the row before the first (so len + 1).
+    A node reached through the cap continues from the previous row's cheapest node."""
+    out = [end]
+    p, j, on = end
+    for ptr in reversed(ptrs):
+        jump = ptr.jump_m if on else ptr.jump_h
+        if jump is not None and jump[p, j]:
+            p, j, on = ptr.best
+        else:
+            p = int(ptr.pace_m[p, j] if on else ptr.pace_h[p, j])
+            s = int(ptr.s_m[p, j] if on else ptr.s_h[p, j])
+            on = bool(ptr.m_from_m[p, j] if on else ptr.h_from_m[p, j])
+            j -= s
+        out.append((p, j, on))
+    return out[::-1]
