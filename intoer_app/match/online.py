@@ -77,22 +77,8 @@ def confidence_from_dp(dp: DPResult, column: int, matched: bool, k_plus_1: int, 
     """See the module doc; ``dp`` is the window's DP, the answer is (column, matched).
     ``real``: columns that are recorded route frames (``RouteAxis``); a path ending in an
     unrecorded column counts as "off route"."""
-    bm, bh = dp.best_m[-1].astype(np.float64), dp.best_h[-1].astype(np.float64)
-    if real is not None and not real.all():
-        bh = np.concatenate([bh, bm[~real]])
-        bm = np.where(real, bm, np.inf)
-        matched = matched and bool(real[column])
-    cm, ch = bm.min(), bh.min()
-    if not matched:
-        margin = cm - ch
-    else:
-        margin = ch - cm
-        far = np.abs(np.arange(bm.size) - column) > 2 * (k_plus_1 - 1)
-        far &= np.isfinite(bm)
-        if far.any():
-            margin = min(margin, bm[far].min() - bm[column])
-    margin = max(margin, 0.0) / scale
-    return float(1.0 - np.exp(-margin / FlowParams.confidence_tau))
+    return confidence_from_margins(dp.best_m[-1], dp.best_h[-1], column, matched, k_plus_1, scale,
+                                   FlowParams.confidence_tau, real)
 
 
 def pace_offsets(p: FlowParams) -> list[int]:
