@@ -3,7 +3,8 @@
     nice .venv/bin/python benchmarks/guidance_walks.py            # all walks, writes docs
     nice .venv/bin/python benchmarks/guidance_walks.py --only gp_detour_day --no-docs -v
 
-Every walk runs the real pipeline: a route file is recorded on disk (``record_route``)
+Every walk runs the real pipeline (``intoer_app/evaluation/product_walk.py``, the path
+every evaluation takes): a route file is recorded on disk (``record_route``)
 from the kept frames of one traverse, with synthetic landmarks ("door 1", ...) every 40
 route frames, then ``build_pipeline`` + ``run_walk`` navigate another traverse (real
 image decoding, the shipped int8 model, the shipped matcher and cue policy defaults).
@@ -47,36 +48,17 @@ import study_common as sc  # noqa: E402
 import cv2  # noqa: E402
 
 from intoer_app.capture.frame import Frame  # noqa: E402
+from intoer_app.evaluation.embed_cache import CachedEmbedder  # noqa: E402
+from intoer_app.evaluation.product_walk import product_walk  # noqa: E402
 from intoer_app.evaluation.protocols import FPS, WalkSpec, all_walks  # noqa: E402
-from intoer_app.nav.assemble import build_pipeline  # noqa: E402
 from intoer_app.nav.policy import PolicySettings  # noqa: E402
-from intoer_app.nav.walk import run_walk  # noqa: E402
 from intoer_app.route.model import Landmark  # noqa: E402
-from intoer_app.route.recorder import record_route  # noqa: E402
 from intoer_app.speak.cue import CueKind  # noqa: E402
 
 DATA = Path(os.environ.get("INTOER_DATASETS", REPO.parent / "shared" / "datasets"))
 GP = DATA / "gardens_point_walking"
 WHERE_EVERY = 10
 TARGET_OFF, TARGET_BACK = 5, 10  # frames
-
-
-class CachedEmbedder:
-    """The real embedder with per-image memoization (identical outputs, computed once)."""
-
-    def __init__(self, inner) -> None:
-        self._inner = inner
-        self._cache: dict[bytes, np.ndarray] = {}
-
-    def embed(self, image: np.ndarray) -> np.ndarray:
-        key = hashlib.blake2b(image.tobytes(), digest_size=16,
-                              person=str(image.shape).encode()[:16]).digest()
-        if key not in self._cache:
-            self._cache[key] = self._inner.embed(image)
-        return self._cache[key]
-
-    def __getattr__(self, name):
-        return getattr(self._inner, name)
 
 
 def spec_frames(folder: Path, frames: tuple[int, ...], times: np.ndarray,
@@ -127,15 +109,14 @@ class WalkResult:
     facts: object = None  # the RouteFacts the policy saw
 
 
-def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path, params=None) -> WalkResult:
-    """Record the spec's route into a route file, then walk it through the product."""
+def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path | None = None,
+            params=None) -> WalkResult:
+    """Record the spec's route into a route file, then walk it through the product
+    (``evaluation/product_walk.py``, the path every evaluation takes; ``tmp`` is unused:
+    the route file lives in a temp folder of its own)."""
     t0 = time.perf_counter()
     gt = w.gt
-    route_path = tmp / f"{w.name}.sqlite"
-    record_route(spec_frames(w.route_dir, w.route_frames, w.route_times), embedder, route_path,
-                 landmarks=spec_landmarks(w), name=w.name, camera=f"folder:{w.route_dir}")
-    pipe = build_pipeline(route_path, embedder=embedder, policy=settings, params=params)
-    policy = pipe.core.policy
+    pipe = {}
     qseq = list(range(len(w.walk_frames)))
     state: list[str] = []
     position: list[int | None] = []
@@ -143,6 +124,7 @@ def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path, params=N
     step = {"q": -1}
 
     def feed():
+        policy = pipe["core"].policy
         for f in spec_frames(w.walk_dir, w.walk_frames, w.walk_times, w.walk_noise):
             if step["q"] >= 0:
                 state.append(policy.state)
@@ -154,19 +136,24 @@ def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path, params=N
 
     def say(cue):
         # where-am-I answers state the dead-reckoned position at the moment of asking
+        policy = pipe["core"].policy
         pos = policy.position_at(cue.time) if cue.kind is CueKind.WHERE_AM_I else policy.position
         heard.append(Heard(max(step["q"], 0), cue.kind.value, cue.text, pos))
 
     buttons = {s: ["where_am_i"] for s in qseq[WHERE_EVERY - 1::WHERE_EVERY]}
-    log = run_walk(feed(), pipe.core, say=say, buttons=buttons)
+    ans = product_walk(spec_frames(w.route_dir, w.route_frames, w.route_times), feed(), embedder,
+                       params=params, policy=settings, landmarks=spec_landmarks(w), name=w.name,
+                       camera=f"folder:{w.route_dir}", buttons=buttons, say=say,
+                       on_pipeline=lambda p: pipe.update(core=p.core))
+    log = ans.log
     pred = np.array(log.predicted_indices())
     conf = np.array([s.match.confidence if s.match else 0.0 for s in log.steps])
     if len(pred) != len(gt):
         raise SystemExit(f"{w.name}: {len(pred)} walk steps for {len(gt)} GT rows")
     res = WalkResult(w, len(w.route_frames), len(pred), gt.lo, gt.hi, pred, conf, state, position,
-                     heard, list(pipe.route.landmarks), time.perf_counter() - t0)
+                     heard, list(ans.route.landmarks), time.perf_counter() - t0)
     res.matches = [s.match for s in log.steps]
-    res.facts = policy.route
+    res.facts = pipe["core"].policy.route
     res.scores = score(res, settings)
     return res
 

@@ -2,32 +2,38 @@
 
     python benchmarks/match_accuracy.py [--kind online] [--pairs gp_dr_dl,...] [--c 0.95]
 
-Descriptors come from the shipped embedder (``intoer_app.embed.embedder.Embedder``):
-uint8 codes per image, cached by ``intoer_app.evaluation.descriptors`` (first run embeds
-every image, later runs read the cache), then ``decode`` -> float32, exactly what a route
-file and a live walk give the matcher. The route mean/std are over the decoded route.
-Metrics: ``intoer_app.evaluation.metrics.evaluate`` (seed 002 Eq. 1-3) at the shipped
-operating point; ``P@R.8`` is the best precision on the confidence-ranked PR curve at
-recall >= 0.80 and ``conf`` the confidence threshold that gives it. ms/query is the
-matcher's own time per pushed frame (embedding excluded).
+Every pair runs the product path (``intoer_app/evaluation/product_walk.py``, as
+``intoer eval``): the route's db frames are recorded into a route file with
+``record_route`` in one go (1 frame/s, contiguous times also where the first part of the
+db is cut), and the query traverse is navigated through ``build_pipeline`` +
+``run_walk`` at 1 frame/s. Frames the embedder refuses (dark Nordland frames) are skipped
+as the device skips them: not in the route, answered -1 in the walk. Codes come from
+the shipped embedder, cached per image (``CachedEmbedder``, ``$INTOER_CACHE_DIR``), so
+only the first run embeds. ``N`` is the number of recorded route frames. Metrics:
+``intoer_app.evaluation.metrics.evaluate`` (seed 002 Eq. 1-3) at the shipped operating
+point, against the GT restricted to the recorded route frames (a query whose true
+frames were all refused has no true match); ``P@R.8`` is the best precision on the
+confidence-ranked PR curve at recall >= 0.80 and ``conf`` the confidence threshold that
+gives it. ms/query is the matcher's own time per pushed frame (embedding and matcher
+construction excluded).
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 import study_common as sc
+from intoer_app.capture.replay import list_images
 from intoer_app.embed.embedder import Embedder
-from intoer_app.embed.quality import FrameError
-from intoer_app.evaluation.descriptors import folder_rows
-from intoer_app.evaluation.metrics import evaluate, load_gt, pr_curve
-from intoer_app.match import FlowParams, make_matcher
-from intoer_app.match.similarity import route_stats
+from intoer_app.evaluation.descriptors import cache_dir
+from intoer_app.evaluation.embed_cache import CachedEmbedder
+from intoer_app.evaluation.metrics import load_gt, pr_curve
+from intoer_app.evaluation.product_walk import FolderFrames, product_walk
+from intoer_app.match import FlowParams
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "datasets"
 GP, COR, NL = "gardens_point_walking", "corridor", "nordland_seqslam_64x32"
@@ -46,52 +52,26 @@ PAIRS = {
 }
 
 
-def decoded(embedder: Embedder, folder: str) -> tuple[np.ndarray, np.ndarray]:
-    """Decoded descriptors and the valid mask (frames the embedder refuses, e.g. too dark
-    in a Nordland tunnel, are skipped as the navigation core skips them)."""
-
-    def row_of(image: np.ndarray) -> np.ndarray | None:
-        try:
-            return embedder.embed(image)
-        except FrameError:
-            return None
-
-    rows = folder_rows(DATA / folder, embedder.manifest_sha256, row_of, label="embed")
-    return embedder.decode(rows.rows), rows.valid
+def route_frames(name: str) -> list[int]:
+    """The db frames the pair's route is recorded from (in one go, times contiguous)."""
+    db, _, _, keep, _ = PAIRS[name]
+    n_db = len(list_images(DATA / db))
+    return list(range(n_db)[slice(*keep) if isinstance(keep, tuple) else slice(0, keep)])
 
 
-def run_pair(embedder: Embedder, name: str, kind: str, params: FlowParams) -> dict:
-    db, q, gt_file, keep, target = PAIRS[name]
-    route, rvalid = decoded(embedder, db)
-    kept = slice(*keep) if isinstance(keep, tuple) else slice(0, keep)
-    route, rvalid = route[kept], rvalid[kept]
-    query, qvalid = decoded(embedder, q)
-    mean, std = route_stats(route[rvalid])
-    route = np.where(rvalid[:, None], route, mean)  # a skipped route frame: standardizes to 0, never matches
-    t0 = time.perf_counter()
-    matcher = make_matcher(kind, route, mean, std, params)
-    pred = np.full(len(query), -1)
-    conf = np.zeros(len(query))
-    best = np.full(len(query), -1)
-    if kind == "offline":
-        res = matcher.run(query[qvalid])
-    else:
-        res = [matcher.push(x) for x in query[qvalid]]
-    ms = (time.perf_counter() - t0) * 1000 / max(len(res), 1)
-    idx = np.flatnonzero(qvalid)
-    pred[idx] = [-1 if r.route_index is None else r.route_index for r in res]
-    conf[idx] = [r.confidence for r in res]
-    best[idx] = [r.best_index for r in res]
+def run_pair(embedder, name: str, kind: str, params: FlowParams) -> dict:
+    """One pair on the product path (``evaluation/product_walk.py``)."""
+    db, q, gt_file, _, target = PAIRS[name]
+    ans = product_walk(FolderFrames(DATA / db, route_frames(name)), FolderFrames(DATA / q), embedder,
+                       matcher=kind, params=params, name=name)
     gt = load_gt(DATA / gt_file)
-    if isinstance(keep, tuple):
-        gt = gt.drop_db(0, keep[0])
-    m = evaluate(pred, gt, scores=conf, best_index=best)
-    curve = pr_curve(pred, gt, conf)
+    m = ans.metrics(gt)
+    curve = pr_curve(ans.pred, gt.restrict(ans.route_seq), ans.conf)
     ok = curve["recall"] >= 0.80
     m["p_at_r80"] = float(curve["precision"][ok].max()) if ok.any() else 0.0
     m["thr_at_r80"] = float(curve["threshold"][ok][np.argmax(curve["precision"][ok])]) if ok.any() else float("nan")
-    return {"pair": name, "N": len(route), "c": getattr(matcher, "c", float("nan")), "ms": ms,
-            "target": target, **m}
+    return {"pair": name, "N": len(ans.route_seq), "c": ans.c, "ms": ans.ms_per_frame,
+            "target": target, "answers": ans, **m}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -119,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.still_cosine is not None:
         params = params.with_(still_cosine=a.still_cosine)
     params = params.with_(**sc.overrides(a.match, params))
-    emb = Embedder()
+    emb = CachedEmbedder(Embedder(), store=cache_dir())
     print(f"kind={a.kind} params={params} model={emb.manifest_sha256[:12]}")
     print(f"{'pair':10s} {'N':>5s} {'c':>6s} {'P':>6s} {'R':>6s} {'F1':>6s} {'R@1':>6s} {'maxF1':>6s} {'P@R.8':>6s} {'conf':>5s} {'ms/q':>7s}  target")
     for name in a.pairs.split(","):

@@ -1,8 +1,14 @@
 """Shared pieces of the accuracy studies: data sets, feature loading, one evaluation run.
 
-Every study evaluates through ``intoer_app.evaluation.runner`` (the same path as
-``intoer eval``: route mean/std over the route, ``make_matcher``, one ``push`` per frame)
-and scores with ``intoer_app.evaluation.metrics``.
+Every study evaluates through ``intoer_app/evaluation/product_walk.py`` and scores with
+``intoer_app.evaluation.metrics``. Studies of the shipped model (:func:`run_app` on an
+:class:`AppPair`) take the product path itself, as ``intoer eval``: the route frames
+recorded into a route file in one go (a cut part leaves no time hole), the walk
+navigated with ``build_pipeline`` + ``run_walk``, 1 frame/s on both clocks. Studies of
+descriptors the product does not ship (fp32 features of other cuts, switched-off
+standardization: :func:`run`, :func:`run_fixed_stats`, ``AppPair.features``) cannot be
+stored in a route file; they run ``product_walk.walk_rows``: the same core, clocks and
+skipped frames with an in-memory route.
 """
 
 from __future__ import annotations
@@ -11,6 +17,7 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -110,19 +117,30 @@ def gt_for(pair: str):
     return sub.restrict(np.arange(n_db)[sl_db])
 
 
-def run(kind: str, db: np.ndarray, q: np.ndarray, gt, params=None, drop=None, valid=None) -> dict:
-    """One evaluation through the app's runner; returns the metrics dict plus timing.
+def _score(ans, gt) -> dict:
+    m = ans.metrics(gt)
+    m["ms_per_query"] = ans.ms_per_frame
+    return m
 
-    ``valid``: optional (db_valid, query_valid) masks of frames the app would skip.
+
+def run(kind: str, db: np.ndarray, q: np.ndarray, gt, params=None, drop=None, valid=None) -> dict:
+    """Float rows (GT in their numbering) through ``walk_rows``; metrics plus timing.
+
+    ``valid``: optional (db_valid, query_valid) masks of frames the app would skip;
+    ``drop``: db rows [start, end) cut from the route (the rest keeps contiguous times).
     """
-    from intoer_app.evaluation.runner import run_descriptors
-    from intoer_app.match.params import FlowParams
+    from intoer_app.evaluation.product_walk import walk_rows
 
     dbv, qv = valid if valid is not None else (None, None)
-    res = run_descriptors(kind, db, q, params if params is not None else FlowParams(), dbv, qv, drop=drop)
-    m = res.metrics(gt)
-    m["ms_per_query"] = res.ms_per_query
-    return m
+    return _score(walk_rows(db, q, route_valid=_cut(len(db), dbv, drop), walk_valid=qv, matcher=kind,
+                            params=params), gt)
+
+
+def _cut(n: int, valid, drop) -> np.ndarray:
+    keep = np.ones(n, bool) if valid is None else np.asarray(valid, bool).copy()
+    if drop is not None:
+        keep[max(drop[0], 0):max(drop[1], 0)] = False
+    return keep
 
 
 def overrides(pairs: list[str], defaults) -> dict:
@@ -171,44 +189,73 @@ def app_codes(set_name: str, embedder=None, kind: str = "codes"):
     return fr.rows[sl], fr.valid[sl]
 
 
-def app_pair(pair: str, embedder=None):
-    """Decoded shipped descriptors for a pair: (db, q, db_valid, q_valid, gt)."""
+@dataclass
+class AppPair:
+    """A study pair of the shipped model: folders, the SETS frames of each, GT in the
+    segment's numbering. ``features`` (db rows, query rows) replaces the shipped codes
+    with descriptors the product does not ship (evaluated with ``walk_rows``)."""
+
+    db_set: str
+    q_set: str
+    gt: object
+    embedder: object
+    features: tuple[np.ndarray, np.ndarray] | None = None
+
+    def frames(self, name: str) -> tuple[Path, np.ndarray]:
+        folder, sl = SETS[name]
+        from intoer_app.capture.replay import list_images
+
+        return folder, np.arange(len(list_images(folder)))[sl]
+
+    @property
+    def n_db(self) -> int:
+        return len(self.frames(self.db_set)[1])
+
+    def rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(db, q, db_valid, q_valid): decoded shipped codes, or ``features``, per frame."""
+        dbc, dbv = app_codes(self.db_set, self.embedder)
+        qc, qv = app_codes(self.q_set, self.embedder)
+        if self.features is not None:
+            return (*self.features, dbv, qv)
+        return self.embedder.decode(dbc), self.embedder.decode(qc), dbv, qv
+
+
+def app_pair(pair: str, embedder=None) -> AppPair:
+    """A pair on the product path, with the shipped model (codes cached per image)."""
     from intoer_app.embed.embedder import Embedder
+    from intoer_app.evaluation.descriptors import cache_dir
+    from intoer_app.evaluation.embed_cache import CachedEmbedder
 
     emb = embedder or Embedder()
+    if not isinstance(emb, CachedEmbedder):
+        emb = CachedEmbedder(emb, store=cache_dir())
     db_name, q_name, _ = PAIRS[pair]
-    dbc, dbv = app_codes(db_name, emb)
-    qc, qv = app_codes(q_name, emb)
-    return emb.decode(dbc), emb.decode(qc), dbv, qv, gt_for(pair)
+    return AppPair(db_name, q_name, gt_for(pair), emb)
 
 
-def run_app(kind: str, pair_data, params=None, drop=None) -> dict:
-    """Like :func:`run` on ``app_pair`` output (skipped frames handled as in ``intoer eval``)."""
-    from intoer_app.evaluation.runner import run_descriptors
-    from intoer_app.match.params import FlowParams
+def run_app(kind: str, pair: AppPair, params=None, drop=None) -> dict:
+    """One run of an :class:`AppPair`: the product path (``product_walk``) for the
+    shipped codes, ``walk_rows`` for ``features``. ``drop``: db frames [start, end) of
+    the segment cut from the route, recorded in one go without them."""
+    from intoer_app.evaluation.product_walk import FolderFrames, product_walk
 
-    db, q, dbv, qv, gt = pair_data
-    res = run_descriptors(kind, db, q, params if params is not None else FlowParams(), dbv, qv, drop)
-    m = res.metrics(gt)
-    m["ms_per_query"] = res.ms_per_query
-    return m
+    if pair.features is not None:
+        db, q, dbv, qv = pair.rows()
+        return run(kind, db, q, pair.gt, params, drop, valid=(dbv, qv))
+    db_dir, db_idx = pair.frames(pair.db_set)
+    q_dir, q_idx = pair.frames(pair.q_set)
+    kept = db_idx[_cut(len(db_idx), None, drop)]
+    ans = product_walk(FolderFrames(db_dir, kept.tolist()), FolderFrames(q_dir, q_idx.tolist()),
+                       pair.embedder, matcher=kind, params=params, name=pair.db_set)
+    ans.route_seq = np.searchsorted(db_idx, ans.route_seq)  # the segment's numbering, as the GT
+    return _score(ans, pair.gt)
 
 
 def run_fixed_stats(kind: str, db, q, gt, params, mean, std, valid=None) -> dict:
     """A matcher with given route statistics (used to switch standardization off:
-    mean 0, std 1 and a prior that never fades)."""
-    import time
-
-    from intoer_app.evaluation.runner import _collect, kept_route_frames
-    from intoer_app.match import make_matcher
+    mean 0, std 1 and a prior that never fades); not storable, so ``walk_rows``."""
+    from intoer_app.evaluation.product_walk import walk_rows
 
     dbv, qv = valid if valid is not None else (None, None)
-    kept = kept_route_frames(len(db), dbv)
-    qi = np.arange(len(q)) if qv is None else np.flatnonzero(qv)
-    m = make_matcher(kind, np.asarray(db[kept], np.float32), mean, std, params)
-    t0 = time.perf_counter()
-    res = [m.push(np.asarray(q[i], np.float32)) for i in qi]
-    r = _collect(res, qi, len(q), time.perf_counter() - t0, kept, kind, {})
-    out = r.metrics(gt)
-    out["ms_per_query"] = r.ms_per_query
-    return out
+    return _score(walk_rows(db, q, route_valid=dbv, walk_valid=qv, matcher=kind, params=params,
+                            stats=(np.asarray(mean, np.float32), np.asarray(std, np.float32))), gt)

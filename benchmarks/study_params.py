@@ -2,8 +2,8 @@
 
     INTOER_CACHE_DIR=/tmp/evalcache .venv/bin/python benchmarks/study_params.py
 
-Descriptors: the shipped int8 model's uint8 codes, decoded (exactly what ``intoer eval``
-and ``intoer navigate`` use). Matcher: the online flow matcher (``make_matcher('online')``)
+Descriptors: the shipped int8 model's codes on the product path (``sc.run_app``: a route
+file, ``build_pipeline`` + ``run_walk``, as ``intoer eval`` and ``intoer navigate``). Matcher: the online flow matcher (``make_matcher('online')``)
 with ``FlowParams`` defaults except the swept parameter (``solver='dp'``: the same optimum
 as OR-Tools for f = 1). Three one-dimensional sweeps around the defaults plus the c x k+1
 grid on Gardens Point right vs left; the "auto" row is the shipped rule without GT.
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -58,12 +59,13 @@ def main(argv=None) -> int:
         for p in pairs:
             db_name, q_name, _ = sc.PAIRS[p]
             sc.ensure_features([db_name, q_name])
-            data[p] = (sc.select(sc.load_features(db_name), blocks), sc.select(sc.load_features(q_name), blocks),
-                       *data[p][2:])
+            data[p] = replace(data[p], features=(sc.select(sc.load_features(db_name), blocks),
+                                                 sc.select(sc.load_features(q_name), blocks)))
     base = FlowParams(solver="dp")
     auto_c = {}
     for p in pairs:
-        db = data[p][0][data[p][2]]
+        rows = data[p].rows()
+        db = rows[0][rows[2]]
         mean, std = route_statistics(db)
         auto_c[p] = resolve_hidden_cost(base, standardize(db, mean, std))
     res: dict = {"flow_params": base.__dict__, "auto_c": auto_c, "c": {}, "k_plus_1": {}, "window": {}, "grid": {}}

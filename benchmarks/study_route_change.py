@@ -2,8 +2,10 @@
 
     INTOER_CACHE_DIR=/tmp/evalcache .venv/bin/python benchmarks/study_route_change.py
 
-Shipped int8 descriptors (as ``intoer eval``). Protocols, each by removing database
-frames (``--drop-db``; GT remapped, queries of the removed part have no true match):
+Shipped int8 descriptors on the product path (as ``intoer eval``: the route recorded
+into a route file in one go, so a removed part leaves no time hole). Protocols, each by
+removing database frames (``--drop-db``; GT remapped, queries of the removed part have
+no true match):
 ``full`` (nothing removed), ``first_third`` (seed 002 Fig. 18: the first third of the
 database removed), ``detour`` (a middle 20 % removed: the walk leaves the route and comes
 back), and on Gardens Point ``db_first100`` (the dataset's off-route file: the database
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -62,9 +65,9 @@ def main(argv=None) -> int:
             blocks = tuple(int(v) for v in a.fp32_cut.split("+"))
             db_name, q_name, _ = sc.PAIRS[pair]
             sc.ensure_features([db_name, q_name])
-            data = (sc.select(sc.load_features(db_name), blocks), sc.select(sc.load_features(q_name), blocks),
-                    *data[2:])
-        for proto, drop in protocols(pair, data[0].shape[0]).items():
+            data = replace(data, features=(sc.select(sc.load_features(db_name), blocks),
+                                           sc.select(sc.load_features(q_name), blocks)))
+        for proto, drop in protocols(pair, data.n_db).items():
             for name, (kind, params) in MATCHERS.items():
                 m = sc.run_app(kind, data, params, drop)
                 res.setdefault(pair, {}).setdefault(proto, {})[name] = m

@@ -1,8 +1,12 @@
 """``intoer eval``: localization accuracy of a matcher on a database/query pair with GT.
 
-The descriptor path is the navigation path (see ``evaluation/runner.py``): the same
-embedder, the same frame-skipping rule, the same decode, route statistics and matcher
-factory. Descriptors are cached per folder and model (``evaluation/descriptors.py``).
+The online, offline and single matchers are measured on the product path
+(``evaluation/product_walk.py``): the database folder is recorded into a route file with
+``record_route`` (``--drop-db`` frames cut, the rest recorded in one go with contiguous
+times), and the query folder is navigated through ``build_pipeline`` + ``run_walk``,
+both at 1 frame/s unless a folder's ``fps.txt`` says otherwise. Codes are cached per
+image and model (``evaluation/embed_cache.py``), so a second run does not re-run the
+network. SeqSLAM, a baseline and not a product matcher, keeps its own runner.
 """
 
 from __future__ import annotations
@@ -44,8 +48,9 @@ def register(subparsers) -> None:
     """Add ``intoer eval`` to the CLI."""
     p = subparsers.add_parser(
         "eval", help="measure localization accuracy on a database/query pair with ground truth",
-        description="Embed a database and a query image folder with the shipped model, run a matcher "
-                    "the way 'intoer navigate' does, and score it against a ground-truth CSV "
+        description="Record the database image folder into a route file and navigate the query folder "
+                    "through it, as 'intoer record' and 'intoer navigate' do (1 frame/s on both clocks "
+                    "unless a folder holds fps.txt), and score the answers against a ground-truth CSV "
                     "(query_index,db_index_lo,db_index_hi; -1,-1 = no true match).")
     p.add_argument("--db", type=Path, required=True, metavar="DIR", help="database (route) image folder")
     p.add_argument("--query", type=Path, required=True, metavar="DIR", help="query (walk) image folder")
@@ -53,7 +58,8 @@ def register(subparsers) -> None:
     p.add_argument("--matcher", choices=("online", "offline", "single", "seqslam"), default="online")
     p.add_argument("--drop-db", type=_drop, default=None, metavar="START:END",
                    help="remove db frames [START, END) (route change); GT is remapped")
-    p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write all metrics and parameters")
+    p.add_argument("--json", type=Path, default=None, metavar="OUT",
+                   help="write all metrics, parameters and per-query answers")
     p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write pr_curve.png and similarity.png")
     p.add_argument("--model-dir", type=Path, default=None, help="model folder (default: $INTOER_MODEL_DIR or models/)")
     p.add_argument("--cache-dir", type=Path, default=None,
@@ -106,39 +112,17 @@ def evaluate_folders(db: Path, query: Path, gt_path: Path, matcher: str = "onlin
                      drop: tuple[int, int] | None = None, model_dir: Path | None = None,
                      cache: Path | None = None, use_cache: bool = True, plots: Path | None = None) -> dict:
     """Everything ``intoer eval`` reports, as a dict (the function behind the command)."""
-    from intoer_app.evaluation import runner
-    from intoer_app.evaluation.descriptors import folder_rows
+    from intoer_app.capture.replay import list_images
     from intoer_app.evaluation.metrics import load_gt
 
     gt = load_gt(gt_path)
+    n_db, n_q = len(list_images(Path(db))), len(list_images(Path(query)))
+    _check_sizes(gt, gt_path, n_db, n_q, db, query)
     if matcher == "seqslam":
-        from intoer_app.match.seqslam import SeqSLAMParams, preprocess
-
-        params = params if params is not None else SeqSLAMParams()
-        mid = f"seqslam:{params.width}x{params.height}:p{params.patch}"
-        row_of = lambda im: preprocess(im, params)  # noqa: E731
-        dbr = folder_rows(db, mid, row_of, "prep", cache, use_cache)
-        qr = folder_rows(query, mid, row_of, "prep", cache, use_cache)
-        n_db = dbr.rows.shape[0]
-        _check_sizes(gt, gt_path, n_db, qr.rows.shape[0], db, query)
-        run = runner.run_seqslam(dbr.rows, qr.rows, params, drop=drop)
-        db_desc, q_desc = dbr.rows, qr.rows
-        model_info = {"model": mid}
+        run, extra = _seqslam(db, query, params, drop, cache, use_cache, plots is not None)
     else:
-        from intoer_app.embed.embedder import Embedder
-        from intoer_app.embed.quality import frame_problem
-        from intoer_app.match.params import FlowParams
-
-        params = params if params is not None else FlowParams()
-        emb = Embedder(model_dir)
-        row_of = lambda im: None if frame_problem(im) is not None else emb.embed(im)  # noqa: E731
-        dbr = folder_rows(db, emb.manifest_sha256, row_of, "embed", cache, use_cache)
-        qr = folder_rows(query, emb.manifest_sha256, row_of, "embed", cache, use_cache)
-        n_db = dbr.rows.shape[0]
-        _check_sizes(gt, gt_path, n_db, qr.rows.shape[0], db, query)
-        db_desc, q_desc = emb.decode(dbr.rows), emb.decode(qr.rows)
-        run = runner.run_descriptors(matcher, db_desc, q_desc, params, dbr.valid, qr.valid, drop)
-        model_info = {"model": emb.manifest.get("name", ""), "model_manifest_sha256": emb.manifest_sha256}
+        run, extra = _product(db, query, matcher, params, drop, n_db, model_dir, cache, use_cache,
+                              plots is not None)
     metrics = run.metrics(gt)
     out = {k: metrics[k] for k in METRIC_KEYS}
     out.update({k: v for k, v in metrics.items() if k not in out})
@@ -146,21 +130,74 @@ def evaluate_folders(db: Path, query: Path, gt_path: Path, matcher: str = "onlin
         "ms_per_query": run.ms_per_query, "matcher": run.matcher, "matcher_kind": matcher,
         "params": run.params, "db": str(db), "query": str(query), "gt": str(gt_path),
         "drop_db": list(drop) if drop else None, "n_db": n_db, "n_route": int(run.kept.size),
-        "n_skipped_query": int((~qr.valid).sum()), "cached": bool(dbr.cached and qr.cached), **model_info,
+        "cached": extra.pop("cached"),
+        **{k: v for k, v in extra.items() if k != "sim"},
     })
+    # per query, in the db folder's numbering: what the walk said (-1 = off route / skipped)
+    out["per_query"] = {"db_index": run.pred_original().tolist(), "confidence": run.scores.tolist(),
+                        "best_db_index": np.where(run.best >= 0, run.kept[np.clip(run.best, 0, None)],
+                                                  -1).tolist()}
     if plots is not None:
-        from intoer_app.evaluation import plots as P
-        from intoer_app.evaluation.metrics import pr_curve
-
-        sim = runner.similarity_matrix(db_desc, q_desc) if matcher != "seqslam" else -_sad(db_desc, q_desc)
-        rgt = gt.restrict(run.kept)
-        curve = pr_curve(run.pred, rgt, run.scores)
-        label = f"{matcher} F1 {out['f1'] or 0:.2f} AUC {out['auc_pr'] or 0:.2f}"
-        P.pr_curve_png(plots / "pr_curve.png", {label: (curve["recall"], curve["precision"])},
-                       {label: (out["recall"] or 0.0, out["precision"] or 0.0)}, title=f"{Path(query).name} vs {Path(db).name}")
-        P.similarity_png(plots / "similarity.png", sim, gt, run.pred_original(), drop)
-        out["plots"] = [str(plots / "pr_curve.png"), str(plots / "similarity.png")]
+        _plots(plots, out, run, gt, extra["sim"], drop, matcher, db, query)
     return out
+
+
+def _product(db: Path, query: Path, kind: str, params, drop, n_db: int, model_dir, cache,
+             use_cache: bool, keep: bool):
+    """online / offline / single: the product path (``evaluation/product_walk.py``): the db
+    folder recorded into a route file in one go (dropped frames cut, times contiguous),
+    the query folder navigated through it. Codes cached per image."""
+    from intoer_app.embed.embedder import Embedder
+    from intoer_app.evaluation.descriptors import cache_dir
+    from intoer_app.evaluation.embed_cache import CachedEmbedder
+    from intoer_app.evaluation.product_walk import FolderFrames, product_walk
+    from intoer_app.evaluation.runner import RunResult, params_dict, similarity_matrix
+    from intoer_app.match.params import FlowParams
+
+    params = params if params is not None else FlowParams()
+    emb = CachedEmbedder(Embedder(model_dir), store=(cache or cache_dir()) if use_cache else None)
+    keep_db = [i for i in range(n_db) if drop is None or not drop[0] <= i < drop[1]]
+    ans = product_walk(FolderFrames(Path(db), keep_db), FolderFrames(Path(query)), emb,
+                       matcher=kind, params=params, name=f"eval {Path(db).name}", keep_descriptors=keep)
+    run = RunResult(ans.pred, ans.best, ans.conf, ans.route_seq, ans.ms_per_frame, kind, params_dict(params))
+    sim = None
+    if keep:  # queries x db in the original numbering; cut and refused frames stay 0
+        sim = np.zeros((len(ans.pred), n_db), np.float32)
+        if ans.walk_desc is not None:
+            sim[np.ix_(~ans.skipped, ans.route_seq)] = similarity_matrix(ans.route_desc, ans.walk_desc)
+    info = {"model": emb.manifest.get("name", ""), "model_manifest_sha256": emb.manifest_sha256}
+    return run, {"cached": emb.computed == 0, "sim": sim, "n_skipped_query": int(ans.skipped.sum()), **info}
+
+
+def _seqslam(db: Path, query: Path, params, drop, cache, use_cache: bool, keep: bool):
+    """SeqSLAM is a baseline, not a product matcher: its own runner on cached vectors."""
+    from intoer_app.evaluation import runner
+    from intoer_app.evaluation.descriptors import folder_rows
+    from intoer_app.match.seqslam import SeqSLAMParams, preprocess
+
+    params = params if params is not None else SeqSLAMParams()
+    mid = f"seqslam:{params.width}x{params.height}:p{params.patch}"
+    row_of = lambda im: preprocess(im, params)  # noqa: E731
+    dbr = folder_rows(db, mid, row_of, "prep", cache, use_cache)
+    qr = folder_rows(query, mid, row_of, "prep", cache, use_cache)
+    run = runner.run_seqslam(dbr.rows, qr.rows, params, drop=drop)
+    sim = -_sad(dbr.rows, qr.rows) if keep else None
+    return run, {"cached": bool(dbr.cached and qr.cached), "sim": sim, "model": mid,
+                 "n_skipped_query": int((~qr.valid).sum())}
+
+
+def _plots(plots: Path, out: dict, run, gt, sim, drop, matcher: str, db: Path, query: Path) -> None:
+    from intoer_app.evaluation import plots as P
+    from intoer_app.evaluation.metrics import pr_curve
+
+    rgt = gt.restrict(run.kept)
+    curve = pr_curve(run.pred, rgt, run.scores)
+    label = f"{matcher} F1 {out['f1'] or 0:.2f} AUC {out['auc_pr'] or 0:.2f}"
+    P.pr_curve_png(plots / "pr_curve.png", {label: (curve["recall"], curve["precision"])},
+                   {label: (out["recall"] or 0.0, out["precision"] or 0.0)},
+                   title=f"{Path(query).name} vs {Path(db).name}")
+    P.similarity_png(plots / "similarity.png", sim, gt, run.pred_original(), drop)
+    out["plots"] = [str(plots / "pr_curve.png"), str(plots / "similarity.png")]
 
 
 def _check_sizes(gt, gt_path: Path, n_db: int, n_q: int, db: Path, query: Path) -> None:

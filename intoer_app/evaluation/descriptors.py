@@ -1,7 +1,13 @@
-"""Per-folder descriptor cache, so a second ``intoer eval`` on the same data is fast.
+"""Descriptor caches, so a second evaluation on the same data does not re-run the network.
 
-Embedding a traverse is by far the slowest part of an evaluation and depends only on
-the image files and the model. The cache key is a sha256 of the folder's resolved path,
+Two kinds. ``ImageCodeStore`` keeps the shipped model's uint8 code of each *image*
+(keyed by its pixels, see ``embed_cache.CachedEmbedder``): the product path
+(``product_walk``) embeds frames one at a time inside ``record_route`` and the
+navigation core, and any cut or order of a folder reuses the same entries.
+``folder_rows`` keeps whole folders of rows for the paths that are not the product's
+(SeqSLAM's preprocessed vectors, the studies' pre-code floats).
+
+The folder cache's key is a sha256 of the folder's resolved path,
 each image's name, mtime and size, and a model identity string (the manifest's sha256 for
 the ConvNet, the preprocessing parameters for SeqSLAM), so any change to the images or the
 model misses the cache. Two ``.npy`` files per entry: the rows and a ``valid`` mask for
@@ -21,6 +27,7 @@ from typing import Callable
 import numpy as np
 
 from intoer_app.capture.replay import list_images, read_image
+from intoer_app.errors import ConfigError
 from intoer_app.evaluation.progress import ProgressBar
 
 
@@ -28,6 +35,43 @@ def cache_dir() -> Path:
     """``$INTOER_CACHE_DIR`` or ``~/.cache/intoer/descriptors``."""
     env = os.environ.get("INTOER_CACHE_DIR")
     return Path(env) if env else Path.home() / ".cache" / "intoer" / "descriptors"
+
+
+class ImageCodeStore:
+    """One file of raw code bytes per image and model: ``ROOT/images/MODEL/ab/KEY.u8``.
+
+    A file of the wrong length (another model's dimension, a torn copy) is ignored and
+    recomputed; writes are atomic, so concurrent runs at worst compute an entry twice.
+    """
+
+    def __init__(self, root: Path | None, model_id: str) -> None:
+        self.root = Path(root or cache_dir()) / "images" / model_id[:16]
+
+    def _path(self, key: str) -> Path:
+        return self.root / key[:2] / f"{key}.u8"
+
+    def get(self, key: str, dim: int) -> np.ndarray | None:
+        try:
+            data = self._path(key).read_bytes()
+        except OSError:
+            return None
+        return np.frombuffer(data, np.uint8).copy() if len(data) == dim else None
+
+    def put(self, key: str, code: np.ndarray) -> None:
+        path = self._path(key)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        except OSError as exc:
+            raise ConfigError(f"{path.parent}: cannot write the descriptor cache ({exc.strerror}); "
+                              "choose another with --cache-dir or pass --no-cache") from None
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(np.ascontiguousarray(code, np.uint8).tobytes())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
 
 
 def folder_key(folder: Path, files: list[Path], model_id: str) -> str:

@@ -1,11 +1,10 @@
-"""Run a matcher over a database/query pair exactly as a walk would, and collect answers.
+"""Per-query answers of an evaluation, and the SeqSLAM baseline's own runner.
 
-Pure given its inputs (descriptor arrays in, per-query answers out), so the CLI, the
-tests and the studies share it. The descriptor path is the one ``intoer navigate`` uses:
-uint8 codes -> ``embedder.decode`` -> route mean/std over the route's decoded rows (as
-``route.store.finish_route`` stores them) -> ``make_matcher(kind, ...)`` -> one
-``push(desc, t)`` per usable query frame (``run`` for the batch/offline matcher).
-Frames the navigation core would skip are never pushed and count as rejected.
+The shipped matchers are evaluated on the product path (``product_walk.py``: a route
+file, ``build_pipeline``, ``run_walk``); ``RunResult`` is the shape ``intoer eval``
+scores either way. SeqSLAM keeps a runner of its own here because it is not a product
+matcher: no route file holds its preprocessed vectors and no walk uses it. Its frames
+are pushed on the evaluation clock (``product_walk.FPS``), skipped frames never.
 """
 
 from __future__ import annotations
@@ -16,12 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from intoer_app.evaluation.metrics import GroundTruth, evaluate
+from intoer_app.evaluation.product_walk import FPS
 from intoer_app.match.result import MatchResult
-from intoer_app.route.store import route_statistics
-
-DESCRIPTOR_MATCHERS = ("online", "offline", "single")
-MATCHERS = DESCRIPTOR_MATCHERS + ("seqslam",)
-FPS = 10.0  # nominal frame rate of image-folder replays (ImageFolderCamera's default)
 
 
 @dataclass
@@ -67,34 +62,10 @@ def _collect(results: list[MatchResult], valid_idx: np.ndarray, n_q: int, elapse
     return RunResult(pred, best, scores, kept, 1000.0 * elapsed / n, matcher, params)
 
 
-def _params_dict(params) -> dict:
+def params_dict(params) -> dict:
     from dataclasses import asdict, is_dataclass
 
     return asdict(params) if is_dataclass(params) else dict(params or {})
-
-
-def run_descriptors(kind: str, db_desc: np.ndarray, query_desc: np.ndarray, params,
-                    db_valid: np.ndarray | None = None, query_valid: np.ndarray | None = None,
-                    drop: tuple[int, int] | None = None) -> RunResult:
-    """Decoded float descriptors in, per-query answers out, through ``make_matcher``."""
-    from intoer_app.match import make_matcher
-
-    kept = kept_route_frames(db_desc.shape[0], db_valid, drop)
-    route = np.ascontiguousarray(db_desc[kept], dtype=np.float32)
-    mean, std = route_statistics(route)
-    # the route's recording times, as a route file recorded at FPS would hold them
-    matcher = make_matcher(kind, route, mean, std, params, route_times=kept / FPS)
-    n_q = query_desc.shape[0]
-    qv = np.ones(n_q, bool) if query_valid is None else np.asarray(query_valid, bool)
-    valid_idx = np.flatnonzero(qv)
-    t0 = time.perf_counter()
-    if kind == "offline" and hasattr(matcher, "run"):
-        results = list(matcher.run(np.asarray(query_desc[valid_idx], np.float32)))
-    else:
-        results = [matcher.push(np.asarray(query_desc[q], np.float32), q / FPS) for q in valid_idx]
-    elapsed = time.perf_counter() - t0
-    name = getattr(matcher, "name", kind)
-    return _collect(results, valid_idx, n_q, elapsed, kept, str(name), _params_dict(params))
 
 
 def run_seqslam(db_vec: np.ndarray, query_vec: np.ndarray, params,
@@ -111,7 +82,7 @@ def run_seqslam(db_vec: np.ndarray, query_vec: np.ndarray, params,
     t0 = time.perf_counter()
     results = [matcher.push(query_vec[q], q / FPS) for q in valid_idx]
     elapsed = time.perf_counter() - t0
-    return _collect(results, valid_idx, n_q, elapsed, kept, "seqslam", _params_dict(params))
+    return _collect(results, valid_idx, n_q, elapsed, kept, "seqslam", params_dict(params))
 
 
 def similarity_matrix(db_desc: np.ndarray, query_desc: np.ndarray) -> np.ndarray:

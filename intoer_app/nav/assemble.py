@@ -1,7 +1,15 @@
 """Build the navigation core from files and settings (the one place that wires parts).
 
-``intoer navigate``, ``intoer replay``, ``intoer demo`` and ``intoer eval`` all go
-through here, so a replay, an evaluation and a live walk localize with the same code.
+What goes through here: ``intoer navigate`` and ``intoer replay`` (live and replayed
+walks), ``intoer demo``, ``intoer bench``'s loop, and every evaluation of the shipped
+matchers -- ``intoer eval`` (online, offline, single), ``benchmarks/match_accuracy.py``,
+the studies (``benchmarks/study_common``) and the guidance walks -- through
+``evaluation/product_walk.py``, which records the route with ``record_route`` and
+navigates it with ``build_pipeline`` + ``run_walk``. So a replay, an evaluation and a
+live walk localize with the same code. Two things evaluate without a route file and say
+so: ``product_walk.walk_rows`` (descriptors a route file cannot hold, via
+:func:`assemble` on an in-memory route) and SeqSLAM (``evaluation/runner.py``, not a
+product matcher).
 """
 
 from __future__ import annotations
@@ -32,13 +40,22 @@ def route_matcher(route: Route, embedder: Embedder, kind: str, params: FlowParam
                         route_times=route.timestamps)
 
 
-def build_pipeline(route_path: Path, *, model_dir: Path | None = None, matcher: str = "online",
-                   params: FlowParams | None = None, policy: PolicySettings | None = None,
-                   frame_spacing_m: float | None = None, embedder: Embedder | None = None) -> Pipeline:
-    embedder = embedder or Embedder(model_dir)
-    route = load_route(Path(route_path), expected_manifest_sha256=embedder.manifest_sha256)
+def assemble(route: Route, embedder: Embedder, *, matcher: str = "online",
+             params: FlowParams | None = None, policy: PolicySettings | None = None,
+             frame_spacing_m: float | None = None) -> Pipeline:
+    """Matcher, cue policy and core for a loaded ``route``."""
     m = route_matcher(route, embedder, matcher, params or FlowParams())
     spacing = frame_spacing_m if frame_spacing_m is not None else route.meta.get("frame_spacing_m")
     facts = RouteFacts.from_route(route, frame_spacing_m=spacing)
     core = NavigationCore(route, embedder, m, CuePolicy(facts, policy or PolicySettings()))
     return Pipeline(embedder, route, core)
+
+
+def build_pipeline(route_path: Path, *, model_dir: Path | None = None, matcher: str = "online",
+                   params: FlowParams | None = None, policy: PolicySettings | None = None,
+                   frame_spacing_m: float | None = None, embedder: Embedder | None = None) -> Pipeline:
+    """Load the route file (refusing another model's) and :func:`assemble` its pipeline."""
+    embedder = embedder or Embedder(model_dir)
+    route = load_route(Path(route_path), expected_manifest_sha256=embedder.manifest_sha256)
+    return assemble(route, embedder, matcher=matcher, params=params, policy=policy,
+                    frame_spacing_m=frame_spacing_m)
