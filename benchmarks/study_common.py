@@ -13,6 +13,7 @@ skipped frames with an in-memory route.
 
 from __future__ import annotations
 
+import ast
 import json
 import os
 import subprocess
@@ -150,7 +151,12 @@ def overrides(pairs: list[str], defaults) -> dict:
     for kv in pairs:
         k, _, v = kv.partition("=")
         kind = type(getattr(defaults, k))
-        out[k] = v.lower() in ("1", "true", "yes") if kind is bool else kind(v)
+        if kind is bool:
+            out[k] = v.lower() in ("1", "true", "yes")
+        elif kind in (tuple, list):
+            out[k] = kind(ast.literal_eval(v))
+        else:
+            out[k] = kind(v)
     return out
 
 

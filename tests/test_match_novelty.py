@@ -82,8 +82,11 @@ def test_a_stop_on_the_route_is_held_where_it_is():
                  + [route[i] + noise() for i in range(16, 30)])
     res = make_matcher("online", route, m, s, FlowParams()).run(q)
     during = [r.route_index for r in res[16:24]]
-    # held (or "not sure" once the window is all stop), never walked on along the route
-    assert all(j is None or abs(j - 15) <= 1 for j in during), during
+    # held (or "not sure"), never walked on along the route: walking on at the slowest
+    # pace would reach 19 by the end of the stop; the route's sub-frame columns may
+    # answer the neighbouring frame, and a frame either side is within any tolerance
+    assert all(j is None or abs(j - 15) <= 2 for j in during), during
+    assert during[-1] is None or during[-1] <= 17, during
     assert sum(j is not None for j in during) >= 5, during
     assert res[-1].route_index is not None and abs(res[-1].route_index - 29) <= 2
 

@@ -30,11 +30,23 @@ def far_cosine_spread(route_z: np.ndarray, gap: int = 10, max_rows: int = 400) -
     """Robust spread of cosines between route frames more than ``gap`` frames apart
     (up to ``max_rows`` evenly spaced rows); None when the route is too short."""
     n = route_z.shape[0]
+    return _far_spread(lambda f: route_z[f], n, gap, max_rows, n)
+
+
+def far_cosine_spread_vectors(rv, gap: int = 10, max_rows: int = 400, max_cols: int = 2000) -> float | None:
+    """``far_cosine_spread`` for a route held as ``RouteVectors``: the same rows against
+    every column up to ``max_cols`` route frames (evenly spaced beyond), so a long route
+    costs a bounded start-up (the same value as the float version up to 2000 frames)."""
+    return _far_spread(rv.z, len(rv), gap, max_rows, max_cols)
+
+
+def _far_spread(z_of, n: int, gap: int, max_rows: int, max_cols: int) -> float | None:
     if n <= 2 * gap + 2:
         return None
     rows = np.unique(np.linspace(0, n - 1, min(n, max_rows)).astype(int))
-    cos = route_z[rows] @ route_z.T
-    far = np.abs(rows[:, None] - np.arange(n)[None, :]) > gap
+    cols = np.arange(n) if n <= max_cols else np.unique(np.linspace(0, n - 1, max_cols).astype(int))
+    cos = z_of(rows) @ z_of(cols).T
+    far = np.abs(rows[:, None] - cols[None, :]) > gap
     v = cos[far]
     v = v[np.isfinite(v) & (v != 0.0)]  # zero rows = skipped frames
     if v.size < 10:
@@ -43,10 +55,15 @@ def far_cosine_spread(route_z: np.ndarray, gap: int = 10, max_rows: int = 400) -
     return float(1.4826 * np.median(np.abs(v - med)))
 
 
-def auto_hidden_cost(route_z: np.ndarray, kappa: float = KAPPA, gap: int = 10,
-                     floor: float = 0.85, ceil: float = 0.99) -> float:
-    """The hidden cost for this route (see the module doc)."""
-    spread = far_cosine_spread(route_z, gap)
+def hidden_cost_from_spread(spread: float | None, kappa: float = KAPPA,
+                            floor: float = 0.85, ceil: float = 0.99) -> float:
+    """The module doc's rule from a measured spread (None: the route is too short)."""
     if spread is None:
         return 0.95  # too short to tell: the Gardens Point value, a middle choice
     return float(np.clip(1.0 - kappa * spread, floor, ceil))
+
+
+def auto_hidden_cost(route_z: np.ndarray, kappa: float = KAPPA, gap: int = 10,
+                     floor: float = 0.85, ceil: float = 0.99) -> float:
+    """The hidden cost for this route (see the module doc)."""
+    return hidden_cost_from_spread(far_cosine_spread(route_z, gap), kappa, floor, ceil)

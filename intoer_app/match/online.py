@@ -41,9 +41,10 @@ from collections import deque
 
 import numpy as np
 
-from intoer_app.match.base import check_query, check_route
+from intoer_app.match.base import check_query, check_route, check_route_rows
 from intoer_app.match.flow import DPResult, FlowPath, solve_dp_paces, solve_ortools
-from intoer_app.match.hidden_cost import auto_hidden_cost
+from intoer_app.match.hidden_cost import auto_hidden_cost, hidden_cost_from_spread
+from intoer_app.match.route_vectors import CodeMap, RouteIndex, RouteVectors
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import RouteAxis, usual_spacing
@@ -51,6 +52,8 @@ from intoer_app.match.route_entry import RouteEntry
 from intoer_app.match.similarity import RunningStandardizer, discount_evidence, novelty, standardize
 from intoer_app.match.stream import BIG, Pointers, StreamState, advance, backtrace, expected_steps, first_row, step_costs
 
+VIEW_HISTORY = 64  # query views kept for the stand-still baseline (over 6 s at 10 frames/s)
+SPARSE_ABOVE = 600  # sub-columns: below this, stepping every column is as fast
 RECENT_ROWS = 10  # rows of the backtraced path reported in MatchResult.recent
 MAX_STEP = 32  # most route columns one frame may advance (a long gap is a camera_back reset)
 
@@ -113,10 +116,17 @@ def solve_window(cost: np.ndarray, c: float | np.ndarray, p: FlowParams,
 
 def confidence_from_margins(bm: np.ndarray, bh: np.ndarray, column: int, matched: bool,
                             k_plus_1: int, scale: int, tau: float,
-                            real: np.ndarray | None = None) -> float:
+                            real: np.ndarray | None = None, cols: np.ndarray | None = None,
+                            elsewhere: int | None = None) -> float:
     """The module doc's margins from the cheapest cost of ending in each matched (bm)
-    and hidden (bh) node of the newest row; ``real`` as in ``confidence_from_dp``."""
+    and hidden (bh) node of the newest row; ``real`` as in ``confidence_from_dp``.
+    ``cols``: the route column of each entry (-1: none) when only some are held, and
+    ``elsewhere`` what any column not held costs (a far alternative)."""
     bm, bh = bm.astype(np.float64), bh.astype(np.float64)
+    if cols is not None:
+        bm, bh = np.where(cols >= 0, bm, np.inf), np.where(cols >= 0, bh, np.inf)
+        if real is not None:
+            real = np.where(cols >= 0, real, True)
     if real is not None and not real.all():
         bh = np.concatenate([bh, bm[~real]])
         bm = np.where(real, bm, np.inf)
@@ -126,10 +136,13 @@ def confidence_from_margins(bm: np.ndarray, bh: np.ndarray, column: int, matched
         margin = cm - ch
     else:
         margin = ch - cm
-        far = np.abs(np.arange(bm.size) - column) > 2 * (k_plus_1 - 1)
+        at = np.arange(bm.size) if cols is None else cols
+        far = np.abs(at - at[column]) > 2 * (k_plus_1 - 1)
         far &= np.isfinite(bm)
         if far.any():
             margin = min(margin, bm[far].min() - bm[column])
+        if elsewhere is not None:
+            margin = min(margin, elsewhere - bm[column])
     margin = max(margin, 0.0) / scale
     return float(1.0 - np.exp(-margin / tau))
 
@@ -157,6 +170,26 @@ class SubColumns:
         x = np.asarray(x, np.float64)
         return x[self._lo] * (1.0 - self._fr) + x[self._hi] * self._fr
 
+    @property
+    def n_sub(self) -> int:
+        return int(self._lo.size)
+
+    @property
+    def lo(self) -> np.ndarray:
+        return self._lo
+
+    @property
+    def hi(self) -> np.ndarray:
+        return self._hi
+
+    def spread_at(self, x: np.ndarray, at: np.ndarray) -> np.ndarray:
+        """``spread(x)[at]`` without building the whole spread."""
+        x = np.asarray(x, np.float64)
+        if self.u == 1:
+            return x[at]
+        fr = self._fr[at]
+        return x[self._lo[at]] * (1.0 - fr) + x[self._hi[at]] * fr
+
     def spread_mask(self, x: np.ndarray) -> np.ndarray:
         """A column is a recorded place when both its frames are."""
         return x[self._lo] & x[self._hi] if self.u > 1 else x
@@ -172,19 +205,31 @@ class SubColumns:
 
 
 class OnlineFlowMatcher:
-    """The paper's graph solved as a stream, one step per frame (``match/stream.py``)."""
+    """The paper's graph solved as a stream, one step per frame (``match/stream.py``).
+
+    ``route_desc``: decoded float descriptors, or the route's stored uint8 codes with
+    ``code_map`` (``route_vectors.CodeMap``): the route is then never expanded to floats.
+    ``FlowParams.candidates``: "all" steps every route column every frame (exact);
+    "auto" (shipped) steps only the columns the walk may be at -- those whose path cost
+    is within ``active_beam`` of the cheapest, where they can reach in one frame, and
+    around the ``index_candidates`` frames the route index finds most alike to the
+    frame (relocalization) -- so the work per frame follows the walk, not the route."""
 
     def __init__(self, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
-                 params: FlowParams | None = None, route_times: np.ndarray | None = None):
+                 params: FlowParams | None = None, route_times: np.ndarray | None = None,
+                 code_map: CodeMap | None = None, prepared: RouteIndex | None = None):
         self.params = p = params or FlowParams()
-        self.route_z, self.c, self.axis, hidden = prepare_flow_route(
-            route_desc, route_mean, route_std, p, route_times)
+        rows = check_route_rows(route_desc, route_mean, route_std)
+        self.route = RouteVectors(rows, route_mean, route_std, code_map, prepared)
+        self.c = float(p.c) if p.c != "auto" else hidden_cost_from_spread(self.route.spread)
+        self.axis = RouteAxis(len(self.route), route_times if p.fill_gaps else None)
         n = self.axis.frame_of.size
         self._sub = SubColumns(n, p.subdivide)
-        hid = np.broadcast_to(np.asarray(hidden, np.float64), (n,))
+        hid = np.broadcast_to(np.asarray(self.axis.hidden_costs(self.c), np.float64), (n,))
         self._hid = np.rint(self._sub.spread(hid) * p.scale).astype(np.int64)
         self._recorded = None if self.axis.recorded is None else self._sub.spread_mask(self.axis.recorded)
         self._sw = int(round(p.switch_cost * p.scale))
+        self._cap = int(round(p.relocalize_cost * p.scale)) if p.relocalize_cost > 0 else None
         # the route's own clock: seconds per column (None: no clock, count frames)
         self._spacing = usual_spacing(route_times) if p.fill_gaps or route_times is not None else None
         self._paces = np.asarray(p.paces, np.float64)
@@ -193,8 +238,15 @@ class OnlineFlowMatcher:
                                     * p.pace_switch_cost * p.scale).astype(np.int64)
         self._std = RunningStandardizer(route_mean, route_std, p.prior_frames)
         self._entry = RouteEntry(p.entry_prior, p.entry_free, p.entry_after, p.window)
+        self._sparse = p.candidates == "auto" and self._sub.n_sub > SPARSE_ABOVE
+        self._col_of_frame = np.flatnonzero(self.axis.real)  # graph column of each route frame
         self._t = 0
         self.reset()
+
+    @property
+    def route_z(self) -> np.ndarray:
+        """The standardized route as floats (for small routes and tests only)."""
+        return self.route.z(np.arange(len(self.route)))
 
     def reset(self) -> None:
         """Forget the walk's position (after a camera gap): it is found again from new
@@ -203,8 +255,23 @@ class OnlineFlowMatcher:
         walker back to the start)."""
         self._state: StreamState | None = None
         self._ptrs: deque[Pointers] = deque(maxlen=RECENT_ROWS - 1)
-        self._prev_z: np.ndarray | None = None
+        self._views: deque[tuple[float, np.ndarray]] = deque(maxlen=VIEW_HISTORY)
         self._last_time: float | None = None
+
+    def _view_before(self, timestamp: float) -> np.ndarray | None:
+        """The view to compare this frame with for "standing still": the newest one at
+        least ``still_baseline_s`` older (at 10 frames/s a walker's view changes little
+        from one frame to the next, over a second it does), or the previous frame when
+        the frames have no clock."""
+        if not self._views:
+            return None
+        t_last = self._views[-1][0]
+        if not timestamp > t_last:  # no clock: frame to frame
+            return self._views[-1][1]
+        for t, z in reversed(self._views):
+            if t <= timestamp - self.params.still_baseline_s + 1e-9:
+                return z
+        return None
 
     def _elapsed(self, timestamp: float) -> tuple[float, float]:
         """(dt, spacing) for the motion prior: the frames' own clock against the route's;
@@ -215,53 +282,157 @@ class OnlineFlowMatcher:
             return 1.0, 1.0
         return float(timestamp) - last, self._spacing
 
+    def _steps(self, dt: float, spacing: float, novelty_: float) -> np.ndarray:
+        p, u = self.params, self._sub.u
+        e = expected_steps(self._paces, dt, spacing / u)
+        k_min = (p.k_plus_1 - 1) * u + 1
+        sc = step_costs(e, p.step_penalty / u, 1.0 - novelty_, p.scale, max_step=max(k_min, MAX_STEP * u))
+        if sc.shape[1] < k_min:
+            sc = np.pad(sc, ((0, 0), (0, k_min - sc.shape[1])), mode="edge")
+        return sc
+
+    def _candidates(self, zq: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Sub-columns to step this frame (see the class doc), and the index's frames."""
+        p, u = self.params, self._sub.u
+        near = self.route.nearest(zq, p.index_candidates)
+        centre = self._col_of_frame[near] * u
+        w = p.index_window * u
+        parts = [(centre[:, None] + np.arange(-w, w + 1)[None, :]).ravel()]
+        if self._state is not None:
+            held = self._state.cols[self._state.cols >= 0]
+            parts.append((held[:, None] + np.arange(k)[None, :]).ravel())
+        if self._entry.active:  # a walk heading for the route's start may join it there
+            parts.append(np.arange(2 * p.entry_free * u + 1))
+        c = np.unique(np.concatenate(parts))
+        return c[(c >= 0) & (c < self._sub.n_sub)], near
+
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
         p = self.params
-        z = self._std.push(check_query(desc, self.route_z.shape[1]))
-        sim = self.route_z @ z
-        row = np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32)
-        new = novelty(self._prev_z, z, p.still_cosine)
-        row = discount_evidence(row, self.c, new)
-        self._prev_z = z
-        cols = self.axis.expand(row, self.c).astype(np.float64)
-        d = np.rint(self._sub.spread(cols) * p.scale).astype(np.int64)
-        d = np.where(d < self._hid + 2 * self._sw, d, BIG)  # dominated: "off route" is cheaper
+        z = self._std.push(check_query(desc, self.route.dim))
+        new = novelty(self._view_before(timestamp), z, p.still_cosine)
+        self._views.append((float(timestamp), z))
         dt, spacing = self._elapsed(timestamp)
+        sc = self._steps(dt, spacing, new)
+        if self._sparse:
+            cand, near = self._candidates(z, sc.shape[1])
+            if self._state is None:  # the paper's free start: every column, once
+                cand = np.arange(self._sub.n_sub)
+            real = layout(cand, sc.shape[1])
+        else:
+            real, near = None, None
+        # distances of the frames this step needs (all of them when stepping every column)
+        cols_needed = np.arange(self.axis.frame_of.size) if real is None else \
+            np.unique(np.concatenate([self._sub.lo[real[real >= 0]], self._sub.hi[real[real >= 0]]]))
+        frames = self.axis.frame_of[cols_needed]
+        frames = frames[frames >= 0]
+        sim = self.route.cos(z, frames if real is not None else None)
+        col_cost = np.full(self.axis.frame_of.size, self.c, np.float64)
+        frame_cost = np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32)
+        frame_cost = discount_evidence(frame_cost, self.c, new)
+        col_cost[self._col_of_frame[frames] if real is not None else self._col_of_frame] = frame_cost
+        at = np.arange(self._sub.n_sub) if real is None else np.where(real >= 0, real, 0)
+        d = np.rint(self._sub.spread_at(col_cost, at) * p.scale).astype(np.int64)
+        hid = self._hid[at]
+        d = np.where(d < hid + 2 * self._sw, d, BIG)  # dominated: "off route" is cheaper
         entry = self._entry.costs(self.axis.frame_of.size)
-        entry = np.zeros(d.size, np.int64) if entry is None else \
-            np.rint(self._sub.spread(entry) * p.scale).astype(np.int64)
+        entry = np.zeros(at.size, np.int64) if entry is None else \
+            np.rint(self._sub.spread_at(entry, at) * p.scale).astype(np.int64)
+        if real is not None:
+            blocker = real < 0
+            d[blocker], hid = BIG, np.where(blocker, BIG, hid)
+            entry[blocker] = 0
         pace_cost = np.where(self._paces == 1.0, 0, int(round(p.pace_cost * dt * p.scale))).astype(np.int64)
         if self._state is None:
-            self._state = first_row(d, self._hid, self._paces.size, pace_cost, entry)
+            st = first_row(d, hid, self._paces.size, pace_cost, entry)
+            self._h_all = int(np.rint(self.c * p.scale))
+            self._state = self._prune(StreamState(st.m, st.h, st.base, real))
         else:
-            u = self._sub.u
-            e = expected_steps(self._paces, dt, spacing / u)
-            k_min = (p.k_plus_1 - 1) * u + 1
-            sc = step_costs(e, p.step_penalty / u, 1.0 - new, p.scale, max_step=max(k_min, MAX_STEP * u))
-            if sc.shape[1] < k_min:
-                sc = np.pad(sc, ((0, 0), (0, k_min - sc.shape[1])), mode="edge")
-            self._state, ptr = advance(
-                self._state, d, self._hid, sc, self._sw, entry, pace_cost,
-                self._pace_switch,
-                int(round(p.relocalize_cost * p.scale)) if p.relocalize_cost > 0 else None)
+            prev, held = self._gather(real)
+            st, ptr = advance(prev, d, hid, sc, self._sw, entry, pace_cost, self._pace_switch, self._cap)
+            ptr.cols, ptr.held = real, held
             self._ptrs.append(ptr)
-        pace, sub, on = self._state.best()
-        bm, bh = self._state.m.min(axis=0), self._state.h.min(axis=0)
-        conf = confidence_from_margins(bm, bh, sub, on, (p.k_plus_1 - 1) * self._sub.u + 1, p.scale,
-                                       p.confidence_tau, self._recorded)
-        col = self._sub.column(sub, cols)
+            # "off route all along", beside any column: what a column not held costs off route
+            self._h_all = self._h_all + int(np.rint(self.c * p.scale)) - (st.base - prev.base)
+            if self._cap is not None:
+                self._h_all = min(self._h_all, self._cap)
+            self._state = self._prune(StreamState(st.m, st.h, st.base, real))
+        return self._answer(z, sim, frames, near, col_cost, timestamp)
+
+    def _gather(self, real: np.ndarray | None) -> tuple[StreamState, np.ndarray | None]:
+        """The previous row's costs laid out on this step's columns: a column not held
+        costs the cap (or is out of reach without one), a blocker is out of reach."""
+        st = self._state
+        if real is None and st.cols is None:
+            return st, None
+        cap = self._cap if self._cap is not None else BIG
+        n_p, L = st.m.shape[0], real.size
+        m = np.full((n_p, L), cap, np.int64)
+        pos = np.flatnonzero(real >= 0)
+        have = st.cols
+        # off route beside a column not held: hidden nodes step forward for free, so the
+        # cheapest off-route cost held at or before a column reaches it (and "off route
+        # all along" is always possible)
+        left = np.searchsorted(have, real[pos], side="right") - 1
+        run_min = np.minimum.accumulate(st.h.min(axis=0)) if have.size else np.zeros(0, np.int64)
+        fill = np.where(left >= 0, run_min[np.maximum(left, 0)], self._h_all) if have.size else \
+            np.full(pos.size, self._h_all)
+        h = np.full((n_p, L), min(cap, self._h_all), np.int64)
+        h[:, pos] = np.minimum(np.minimum(fill, self._h_all), cap)[None, :]
+        idx = np.searchsorted(have, real[pos])
+        idx = np.minimum(idx, have.size - 1)
+        found = have[idx] == real[pos]
+        m[:, pos[found]] = st.m[:, idx[found]]
+        h[:, pos[found]] = st.h[:, idx[found]]
+        held = np.zeros(L, bool)
+        held[pos[found]] = True
+        m[:, real < 0] = BIG
+        h[:, real < 0] = BIG
+        return StreamState(m, h, st.base, real), held
+
+    def _prune(self, st: StreamState) -> StreamState:
+        """Keep the columns within ``active_beam`` of the cheapest node (sparse only)."""
+        if st.cols is None:
+            return st
+        real = st.cols >= 0
+        bm, bh = st.m.min(axis=0), st.h.min(axis=0)
+        lo = min(int(bm[real].min()), int(bh[real].min()))
+        beam = lo + int(round(self.params.active_beam * self.params.scale))
+        # every matched node that may still be the answer is kept; off-route nodes only
+        # near the best node (elsewhere they are what ``_gather`` fills in: off route
+        # for a long time costs the same beside every column)
+        _, best, _ = st.best()
+        near = np.abs(st.cols - best) <= self.params.active_frames * self._sub.u
+        keep = real & ((bm <= beam) | ((bh <= beam) & near))
+        return StreamState(st.m[:, keep], st.h[:, keep], st.base, st.cols[keep])
+
+    def _answer(self, z, sim, frames, near, col_cost, timestamp) -> MatchResult:
+        p, st = self.params, self._state
+        pace, sub, on = st.best()
+        bm, bh = st.m.min(axis=0), st.h.min(axis=0)
+        k_sub = (p.k_plus_1 - 1) * self._sub.u + 1
+        recorded = None if self._recorded is None else self._recorded[st.cols if st.cols is not None else slice(None)]
+        conf = confidence_from_margins(bm, bh, st.index_of(sub), on, k_sub, p.scale, p.confidence_tau,
+                                       recorded, st.cols, self._cap if st.cols is not None else None)
+        col = self._sub.column(sub, col_cost)
         j = self.axis.route_index(col, on)
         self._entry.observe(j is not None, conf)
         if j is not None and conf < p.min_confidence:
             j = None
         path = backtrace(list(self._ptrs), (pace, sub, on))
         recent = tuple(self.axis.route_index(self._sub.column(c, None), m) for _, c, m in path[:-1])
+        frame = int(self.axis.frame_of[col])
+        if near is None:
+            best, similarity = int(np.argmax(sim)), float(sim[frame]) if frame >= 0 else 0.0
+        else:
+            got = dict(zip(frames.tolist(), sim.tolist()))
+            best = max(near.tolist(), key=lambda f: got.get(f, -2.0))
+            similarity = float(got.get(frame, 0.0)) if frame >= 0 else 0.0
         res = MatchResult(
             query_index=self._t,
             route_index=j,
             confidence=conf,
-            similarity=float(sim[self.axis.frame_of[col]]) if self.axis.real[col] else 0.0,
-            best_index=int(np.argmax(sim)),
+            similarity=similarity,
+            best_index=int(best),
             timestamp=float(timestamp),
             recent=recent + (j,),
         )
@@ -270,3 +441,20 @@ class OnlineFlowMatcher:
 
     def run(self, descs: np.ndarray) -> list[MatchResult]:
         return [self.push(x) for x in np.asarray(descs, np.float32)]
+
+
+def layout(cand: np.ndarray, k: int) -> np.ndarray:
+    """Sorted candidate columns -> the compact layout one step runs on: runs of
+    columns less than ``k`` apart are joined (a path may step between them), other runs
+    are kept apart by ``k`` blockers (-1), which no step can cross."""
+    if cand.size == 0:
+        return cand
+    gap = np.diff(cand)
+    fill = [np.arange(a + 1, b) for a, b, g in zip(cand[:-1], cand[1:], gap) if 1 < g <= k]
+    c = np.unique(np.concatenate([cand] + fill)) if fill else cand
+    breaks = np.flatnonzero(np.diff(c) > 1) + 1
+    runs = np.split(c, breaks)
+    out = [runs[0]]
+    for r in runs[1:]:
+        out += [np.full(k, -1, np.int64), r]
+    return np.concatenate(out).astype(np.int64)

@@ -25,9 +25,10 @@ class FlowParams:
     ``c``: cost of entering a hidden (off-route) node, in the same units, or ``"auto"``
         to derive it from the route itself (``match/hidden_cost.py``).
     ``k_plus_1``: children per node, i.e. the route may advance 0..k frames per query frame.
-    ``step_penalty``: extra cost ``penalty * |s - 1|`` on a matching->matching edge that
-        advances s route frames per query frame (0 = the paper's graph): a stretch matched
-        to the route should move along it at about the recording's pace. Hidden (off-route)
+    ``step_penalty``: extra cost ``penalty * |s - e|`` on a matching->matching edge that
+        advances s route frames where the pace track expects e (0 = the paper's graph): a
+        stretch matched to the route should move along it at the track's pace (0.3, see
+        ``subdivide``; the offline matcher uses it per whole frame around each pace). Hidden (off-route)
         stretches move freely. On every public set it removed most near-miss errors
         (index off by 3-5) and spurious matches that stall on one look-alike frame.
         A half-integer pace alternates its two neighbouring steps for free, and so
@@ -38,9 +39,15 @@ class FlowParams:
         identical frame). A camera that does not move -- a walker waiting at a crossing, a
         dark or featureless stretch -- is not taking a second independent look at the
         route, so such a frame's distances move towards ``c`` (its evidence counts
-        ``novelty``), and standing still is free under every pace hypothesis for it (a
-        walker whose view stands still is most likely standing still; walking on at the
-        hypothesis' pace stays free too, in case the stretch is only featureless).
+        ``novelty``), and in the online matcher it carries the stand-still motion prior
+        in proportion (a walker whose view stands still is standing still:
+        ``stream.step_costs``; the honest stop walk on Gardens Point day, P 0.90 ->
+        0.996). The offline matcher still lets such a frame walk on for free.
+    ``still_baseline_s``: online: "repeats its view" compares a frame with the one at
+        least this many seconds before (the previous frame when frames have no clock):
+        at 10 frames/s a walking camera's next frame looks almost the same, over a
+        second it does not. 1.0: the spacing of the datasets' frames, so every figure
+        measured on them is unchanged.
         Without it a 26-frame featureless Nordland stretch "proved" one look-alike
         summer frame 26 times and held it 11 frames past the rejoining: Nordland F1
         0.977 -> 0.986 (docs/accuracy.md, study (h)). Walking frames on Gardens Point
@@ -50,14 +57,30 @@ class FlowParams:
         the helper who recorded the route, and speeds up and slows down -- so the online
         matcher keeps one track per pace hypothesis, each with its own motion prior
         centred on ``pace * dt / spacing`` route frames, from the frames' own
-        timestamps (``match/stream.py``). 0.5..2 in quarter steps where it matters most
-        (0.75, 1.25: the 0.67x honest walk went F1 0.60 -> 0.85 on Gardens Point day,
-        the tuning set; docs/honest_walks.md).
-    ``subdivide``: route columns per recorded frame (``online.SubColumns``). At 4, each
-        pace in ``paces`` advances a whole number of columns per frame, so no track
-        can drift at another pace for free (with whole frames pace 1.5 alternated steps
-        1 and 2 at no cost and followed a 2x walk lagging behind it: Gardens Point day
-        2x F1 0.70 -> 0.90-0.96, 0.5x 0.74 -> 0.90; tuning set).
+        timestamps (``match/stream.py``). 0.5..2 in sixths up to 1.5 (each a whole
+        number of sub-columns at ``subdivide`` 6).
+    ``subdivide``: route columns per recorded frame (``online.SubColumns``): each pace
+        then advances a whole number of columns per frame, so no track can drift at
+        another pace for free (with whole frames, pace 1.5 alternated steps 1 and 2 at
+        no cost and followed a 2x walk lagging behind it).
+        Chosen with ``step_penalty`` and ``pace_switch_cost`` on the tuning set only
+        (Gardens Point day honest walks, docs/honest_walks.md), by mean F1 over its 13
+        non-stop walks, among settings that keep the demo walk's bar (P >= 0.95,
+        tests/test_demo_embedder.py), from {4 with paces in quarters, 6 with paces in
+        sixths} x step_penalty {0.2, 0.3, 0.4} x pace_switch_cost {0.5, 1.0, 1.5}:
+        6 / 0.3 / 1.5 gave 0.905 (6 / 0.4 / 1.5: 0.908 but the demo walk fell to
+        P 0.88; 4 / 0.2 / 1.5: 0.895; whole frames with paces 0.5..2 in halves, the
+        sliding window's: 0.85). On that set: 2x walk F1 0.70 -> 0.91, 0.5x 0.74 ->
+        0.94, 0.67x 0.64 -> 0.98, 1x 0.995 unchanged.
+    ``candidates``: "all" (shipped) steps every route column every frame, exactly the
+        recursion tested against OR-Tools. "auto" steps only the columns the walk may be
+        at (``active_beam`` of the cheapest node, ``active_frames`` of off-route nodes
+        around the best one, and ``index_window`` frames around the ``index_candidates``
+        frames the route's PCA index finds most alike), for routes of more than
+        ``online.SPARSE_ABOVE`` columns. Not shipped: it matched "all" on every honest
+        walk of Gardens Point day and Nordland (26 walks, same F1 to the digit) but
+        Nordland with its first third removed fell 0.955 -> 0.645, because off-route
+        nodes of columns it does not hold are only estimated (docs/performance.md).
     ``pace_prior``: offline matcher only: cost added to a whole walk explained at a pace
         other than 1.
     ``pace_cost``: online: cost per walk second of a track at a pace other than the
@@ -111,8 +134,8 @@ class FlowParams:
 
     c: float | Literal["auto"] = "auto"
     k_plus_1: int = 4
-    step_penalty: float = 0.2
-    paces: tuple[float, ...] = (0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
+    step_penalty: float = 0.3
+    paces: tuple[float, ...] = (0.5, 2 / 3, 5 / 6, 1.0, 7 / 6, 4 / 3, 1.5, 5 / 3, 2.0)
     pace_prior: float = 0.75
     switch_cost: float = 0.3
     f: int = 1
@@ -131,9 +154,17 @@ class FlowParams:
     pace_cost: float = 0.025
     relocalize_cost: float = 8.0
     confidence_tau: float = 0.2
-    subdivide: int = 4
+    subdivide: int = 6
+    candidates: Literal["auto", "all"] = "all"
+    active_beam: float = 3.0
+    index_candidates: int = 20
+    index_window: int = 2
+    active_frames: int = 100
+    still_baseline_s: float = 1.0
 
     def __post_init__(self) -> None:
+        if self.candidates not in ("auto", "all"):
+            raise ConfigError(f"match params: candidates must be 'auto' or 'all', got {self.candidates!r}")
         if self.k_plus_1 < 1:
             raise ConfigError(f"match params: k_plus_1 must be >= 1, got {self.k_plus_1}")
         if self.step_penalty < 0:

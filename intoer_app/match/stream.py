@@ -53,14 +53,19 @@ def step_costs(expected: np.ndarray, penalty: float, still: float, scale: int,
                max_step: int) -> np.ndarray:
     """Integer (P, K) motion prior: ``penalty * (|s - e| - min_s |s - e|)`` for advances
     ``s = 0..K-1``, so walking on at the expected advance is free and a half step lets
-    its two neighbours tie. ``still`` (0..1, from ``similarity.novelty``): how much this
-    frame repeats the last view; a repeated view makes standing still free too."""
+    its two neighbours tie. ``still`` (0..1, ``1 - similarity.novelty``): how much this
+    frame repeats the last view. A walker whose view stands still is standing still, so
+    a repeated view carries the stand-still prior instead (``penalty * s``), in
+    proportion. (Keeping walking on at the track's pace free as well, as the sliding
+    window did for featureless stretches, let a stop drift on along the route: the
+    Gardens Point day stop walk went P 0.90 / R 0.84 -> 0.996 / 0.98; no other tuning
+    walk changed.)"""
     k = int(min(max_step, np.ceil(expected.max()) + 2))
     s = np.arange(max(k, 2), dtype=np.float64)
     d = np.abs(s[None, :] - expected[:, None])
     cost = penalty * (d - d.min(axis=1, keepdims=True))
     if still > 0:
-        cost[:, 0] = (1.0 - still) * cost[:, 0]
+        cost = (1.0 - still) * cost + still * (penalty * s[None, :])
     return np.rint(cost * scale).astype(np.int64)
 
 
@@ -93,6 +98,13 @@ class Pointers:
     jump_m: np.ndarray | None  # (P, N) bool: cost replaced by the cap (None: no cap)
     jump_h: np.ndarray | None
     best: tuple[int, int, bool]  # the previous row's cheapest node (pace, column, matched)
+    cols: np.ndarray | None = None  # route column of each position, as ``StreamState.cols``
+    held: np.ndarray | None = None  # (N,) bool: the position's previous-row node was held
+
+    def index_of(self, column: int) -> int:
+        if self.cols is None:
+            return int(column)
+        return _find(self.cols, column)
 
 
 @dataclass
@@ -102,16 +114,28 @@ class StreamState:
     m: np.ndarray  # (P, N) int64
     h: np.ndarray  # (P, N) int64
     base: int = 0  # what was taken off to make the costs relative (their absolute level)
+    # the route column of each position (-1: a blocker between runs); None = identity,
+    # every column held (see ``online.OnlineFlowMatcher``'s candidate columns)
+    cols: np.ndarray | None = None
+
+    def column(self, k: int) -> int:
+        return int(k) if self.cols is None else int(self.cols[k])
 
     def best(self) -> tuple[int, int, bool]:
         """Cheapest node (pace, column, matched); on a tie matched beats hidden only when
         strictly cheaper (the graph's rule: ties go to "off route"), then lowest pace and
-        column."""
+        column. The column is the route's (not the position in a compact layout)."""
         pm, jm = np.unravel_index(int(np.argmin(self.m)), self.m.shape)
         ph, jh = np.unravel_index(int(np.argmin(self.h)), self.h.shape)
         if self.m[pm, jm] < self.h[ph, jh]:
-            return int(pm), int(jm), True
-        return int(ph), int(jh), False
+            return int(pm), self.column(jm), True
+        return int(ph), self.column(jh), False
+
+    def index_of(self, column: int) -> int:
+        """Position of a route column in this state (-1: not held)."""
+        if self.cols is None:
+            return int(column) if 0 <= column < self.m.shape[1] else -1
+        return _find(self.cols, column)
 
 
 def first_row(d: np.ndarray, c: np.ndarray, n_paces: int, pace_cost: np.ndarray,
@@ -181,13 +205,26 @@ def backtrace(ptrs: list[Pointers], end: tuple[int, int, bool]) -> list[tuple[in
     out = [end]
     p, j, on = end
     for ptr in reversed(ptrs):
+        k = ptr.index_of(j)
         jump = ptr.jump_m if on else ptr.jump_h
-        if jump is not None and jump[p, j]:
+        if k < 0 or (jump is not None and jump[p, k]):
             p, j, on = ptr.best
+            out.append((p, j, on))
+            continue
+        p = int(ptr.pace_m[p, k] if on else ptr.pace_h[p, k])
+        s = int(ptr.s_m[p, k] if on else ptr.s_h[p, k])
+        came_on = bool(ptr.m_from_m[p, k] if on else ptr.h_from_m[p, k])
+        if ptr.held is not None and not ptr.held[k - s]:
+            p, j, on = ptr.best  # came from a column that was not held: a jump
         else:
-            p = int(ptr.pace_m[p, j] if on else ptr.pace_h[p, j])
-            s = int(ptr.s_m[p, j] if on else ptr.s_h[p, j])
-            on = bool(ptr.m_from_m[p, j] if on else ptr.h_from_m[p, j])
-            j -= s
+            j, on = j - s, came_on
         out.append((p, j, on))
     return out[::-1]
+
+
+def _find(sorted_cols: np.ndarray, column: int) -> int:
+    """Position of ``column`` in an array whose non-negative entries are sorted."""
+    real = sorted_cols >= 0
+    pos = np.flatnonzero(real)
+    k = int(np.searchsorted(sorted_cols[pos], column))
+    return int(pos[k]) if k < pos.size and sorted_cols[pos[k]] == column else -1

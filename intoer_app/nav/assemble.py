@@ -17,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from intoer_app.embed.embedder import Embedder
 from intoer_app.match import make_matcher
 from intoer_app.match.params import FlowParams
@@ -34,8 +36,13 @@ class Pipeline:
 
 
 def route_matcher(route: Route, embedder: Embedder, kind: str, params: FlowParams):
-    """The matcher for ``route``: decoded route descriptors + the route's own stats and
-    recording times."""
+    """The matcher for ``route``: the route's own stats and recording times, and its
+    descriptors -- as stored (8-bit codes) for the online matcher, which never expands
+    the route to floats, decoded for the others."""
+    if kind == "online" and route.codes.dtype == np.uint8:
+        return make_matcher(kind, route.codes, route.mean, route.std, params,
+                            route_times=route.timestamps, code_map=embedder.code_map(),
+                            prepared=route.index)
     return make_matcher(kind, embedder.decode(route.codes), route.mean, route.std, params,
                         route_times=route.timestamps)
 

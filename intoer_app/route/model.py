@@ -39,6 +39,9 @@ class Route:
     camera: str = ""
     created: str = ""
     meta: dict = field(default_factory=dict)
+    # the matcher's index stored when the recording finished (match.route_vectors.
+    # RouteIndex); None for older files, where the matcher computes it at start
+    index: object = None
 
     def __len__(self) -> int:
         return int(self.codes.shape[0])

@@ -148,20 +148,44 @@ def route_statistics(route_desc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     The one definition: route files store it, and evaluation computes it the same way.
     """
-    feats = np.asarray(route_desc, np.float64)
-    return feats.mean(axis=0).astype(np.float32), feats.std(axis=0).astype(np.float32)
+    return _two_pass_stats(len(route_desc), lambda a, b: np.asarray(route_desc[a:b], np.float64))
+
+
+STATS_CHUNK = 2048  # rows decoded at a time: a long route never exists as floats whole
+
+
+def _two_pass_stats(n: int, rows) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and (population) std per dimension, two passes over ``rows(a, b)`` chunks."""
+    total = None
+    for a in range(0, n, STATS_CHUNK):
+        x = rows(a, min(a + STATS_CHUNK, n))
+        total = x.sum(axis=0) if total is None else total + x.sum(axis=0)
+    mean = total / n
+    sq = None
+    for a in range(0, n, STATS_CHUNK):
+        x = rows(a, min(a + STATS_CHUNK, n)) - mean
+        sq = (x * x).sum(axis=0) if sq is None else sq + (x * x).sum(axis=0)
+    return mean.astype(np.float32), np.sqrt(sq / n).astype(np.float32)
 
 
 def finish_route(path: Path, decode) -> None:
-    """Compute and store the route's descriptor mean/std and mark it complete."""
+    """Compute and store what matching needs before its first frame -- the route's
+    descriptor mean/std, and the matcher's index (``match.route_vectors.RouteIndex``) --
+    and mark the route complete. Streams: nothing of the size of the route is held as
+    floats."""
+    from intoer_app.match.route_vectors import CodeMap, RouteVectors
+
     with _connect(path) as db:
         dim = int(_meta(db, path)["dim"])
         codes = _codes(db, dim, path)
         if len(codes) < 2:
             raise RouteFileError(f"{path}: route has {len(codes)} frames; at least 2 are needed")
-        mean, std = route_statistics(decode(codes))
+        mean, std = _two_pass_stats(len(codes), lambda a, b: np.asarray(decode(codes[a:b]), np.float64))
+        lo = np.asarray(decode(np.zeros((1, dim), np.uint8)), np.float32)[0]
+        step = np.asarray(decode(np.ones((1, dim), np.uint8)), np.float32)[0] - lo
+        index = RouteVectors(codes, mean, std, CodeMap(lo, step)).prepared()
         db.executemany("INSERT OR REPLACE INTO stats VALUES (?, ?)",
-                       [("mean", mean.tobytes()), ("std", std.tobytes())])
+                       [("mean", mean.tobytes()), ("std", std.tobytes()), *index.blobs().items()])
         db.execute("INSERT OR REPLACE INTO meta VALUES ('complete', '1')")
         db.commit()
 
@@ -235,10 +259,18 @@ def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route
         gnss=gnss,
         mean=np.frombuffer(stats["mean"], dtype=np.float32).copy(),
         std=np.frombuffer(stats["std"], dtype=np.float32).copy(),
+        index=_index(stats, len(codes), dim),
         camera=meta.get("camera", ""),
         created=meta.get("created", ""),
         meta=json.loads(meta.get("extra", "{}")),
     )
+
+
+def _index(stats: dict[str, bytes], n: int, dim: int):
+    """The stored matcher index, None for a file finished before it existed."""
+    from intoer_app.match.route_vectors import RouteIndex
+
+    return RouteIndex.from_blobs(stats, n, dim)
 
 
 def route_summary(path: Path) -> dict:
