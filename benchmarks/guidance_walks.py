@@ -92,7 +92,7 @@ class Heard:
 
 @dataclass
 class WalkResult:
-    walk: Walk
+    walk: WalkSpec
     n_route: int
     n_query: int
     gt_lo: np.ndarray

@@ -41,9 +41,10 @@ def test_gardens_point_day_right_on_day_left_route(tmp_path, embedder):
     assert m["f1"] >= 0.95  # 0.997 with the shipped matcher (docs/accuracy.md)
 
 
-def test_gardens_point_walk_that_leaves_and_rejoins_the_route(tmp_path, embedder):
-    """The guidance protocol (a): day_left without frames 80..119 is the route, day_right
-    walks all of it. The route file keeps the recording's times, so the matcher knows
+def test_gardens_point_walk_over_a_recording_gap(tmp_path, embedder):
+    """A route with a real recording gap: the camera was lost for 40 s while the route
+    was recorded (day_left without frames 80..119, recording times kept), day_right
+    walks all of it. The route file's times show the hole, so the matcher knows
     40 s of the route are missing; the user hears "off route" within 5 frames of
     leaving, "back on route" within 10 of rejoining, and no other state change (a calm
     "Still off route." reminder after 30 s aside)."""

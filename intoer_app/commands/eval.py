@@ -68,14 +68,14 @@ def register(subparsers) -> None:
     g = p.add_argument_group("flow matcher parameters (default: the shipped FlowParams)")
     g.add_argument("--c", type=_c, default=None, help="hidden-node cost, or 'auto'")
     g.add_argument("--k-plus-1", type=int, default=None, help="children per node")
-    g.add_argument("--window", type=int, default=None, help="online window W (query frames)")
+    g.add_argument("--window", type=int, default=None, help="frames the entry prior stays after the first fix")
     g.add_argument("--prior-frames", type=float, default=None, help="weight of the route stats prior")
     g.add_argument("--ratio", type=float, default=None, help="single-frame ratio-test threshold")
     g.add_argument("--min-confidence", type=float, default=None, help="reject matches below this confidence")
     g.add_argument("--f", type=int, default=None, help="units of flow")
     g.add_argument("--solver", choices=("ortools", "dp"), default=None)
-    g.add_argument("--window-memory", type=float, default=None,
-                   help="cap of what a slid window remembers (0 = the paper's free start)")
+    g.add_argument("--relocalize-cost", type=float, default=None,
+                   help="cap on every path cost above the cheapest (the price of being found elsewhere)")
     s = p.add_argument_group("seqslam parameters (OpenSeqSLAM defaults)")
     s.add_argument("--ds", type=int, default=None, help="sequence length (default 10)")
     s.add_argument("--vmin", type=float, default=None, help="min velocity (default 0.8)")

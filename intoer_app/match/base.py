@@ -20,7 +20,10 @@ class Matcher(Protocol):
 
 def check_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray) -> np.ndarray:
     """Validated float32 (N, D) route descriptors; the statistics must match D."""
-    r = np.asarray(route_desc, np.float32)
+    return _checked(np.asarray(route_desc, np.float32), route_mean, route_std)
+
+
+def _checked(r: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray) -> np.ndarray:
     if r.ndim != 2 or r.shape[0] == 0:
         raise ConfigError(f"matcher: route descriptors must be a non-empty (N, D) array, got shape {r.shape}")
     for name, v in (("mean", route_mean), ("std", route_std)):
@@ -42,11 +45,4 @@ def check_query(desc: np.ndarray, dim: int) -> np.ndarray:
 def check_route_rows(route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray) -> np.ndarray:
     """``check_route`` that keeps uint8 codes as they are (no float copy of the route)."""
     r = np.asarray(route_desc)
-    if r.dtype != np.uint8:
-        return check_route(r, route_mean, route_std)
-    if r.ndim != 2 or r.shape[0] == 0:
-        raise ConfigError(f"matcher: route codes must be a non-empty (N, D) array, got shape {r.shape}")
-    for name, v in (("mean", route_mean), ("std", route_std)):
-        if np.shape(v) != (r.shape[1],):
-            raise ConfigError(f"matcher: route {name} has shape {np.shape(v)}, expected ({r.shape[1]},)")
-    return r
+    return _checked(r, route_mean, route_std) if r.dtype == np.uint8 else check_route(r, route_mean, route_std)

@@ -286,7 +286,8 @@ class OnlineFlowMatcher:
         p, u = self.params, self._sub.u
         e = expected_steps(self._paces, dt, spacing / u)
         k_min = (p.k_plus_1 - 1) * u + 1
-        sc = step_costs(e, p.step_penalty / u, 1.0 - novelty_, p.scale, max_step=max(k_min, MAX_STEP * u))
+        sc = step_costs(e, p.step_penalty / u, 1.0 - novelty_, p.scale, max_step=max(k_min, MAX_STEP * u),
+                        stand=p.still_stand)
         if sc.shape[1] < k_min:
             sc = np.pad(sc, ((0, 0), (0, k_min - sc.shape[1])), mode="edge")
         return sc

@@ -39,15 +39,21 @@ class FlowParams:
         identical frame). A camera that does not move -- a walker waiting at a crossing, a
         dark or featureless stretch -- is not taking a second independent look at the
         route, so such a frame's distances move towards ``c`` (its evidence counts
-        ``novelty``), and in the online matcher it carries the stand-still motion prior
-        in proportion (a walker whose view stands still is standing still:
-        ``stream.step_costs``; the honest stop walk on Gardens Point day, P 0.90 ->
-        0.996). The offline matcher still lets such a frame walk on for free.
+        ``novelty``), and standing still is free for it under every pace hypothesis
+        (walking on at the hypothesis' pace stays free too: ``still_stand``).
     ``still_baseline_s``: online: "repeats its view" compares a frame with the one at
         least this many seconds before (the previous frame when frames have no clock):
         at 10 frames/s a walking camera's next frame looks almost the same, over a
         second it does not. 1.0: the spacing of the datasets' frames, so every figure
         measured on them is unchanged.
+    ``still_stand``: online: how much a repeated view charges walking on (0: walking
+        on at the track's pace stays free, as it always was; 1: the stand-still prior
+        ``step_penalty * s``). 1 holds a walker's stop (Gardens Point day stop walk,
+        tuning set, P 0.90 / R 0.84 -> 0.996 / 0.98, no other tuning walk changed) but
+        also holds a train on Nordland's featureless stretches while it moves: the
+        constant-pace Nordland pair fell F1 0.991 -> 0.914 (0.1: 0.954, 0.25: 0.931,
+        0.5: 0.922), beyond the 0.01 the constant-pace table may lose. Kept at 0 until a
+        rule tells a standing walker from a moving camera that sees little change.
         Without it a 26-frame featureless Nordland stretch "proved" one look-alike
         summer frame 26 times and held it 11 frames past the rejoining: Nordland F1
         0.977 -> 0.986 (docs/accuracy.md, study (h)). Walking frames on Gardens Point
@@ -161,6 +167,7 @@ class FlowParams:
     index_window: int = 2
     active_frames: int = 100
     still_baseline_s: float = 1.0
+    still_stand: float = 0.0
 
     def __post_init__(self) -> None:
         if self.candidates not in ("auto", "all"):

@@ -50,22 +50,22 @@ def expected_steps(paces: np.ndarray, dt: float, spacing: float) -> np.ndarray:
 
 
 def step_costs(expected: np.ndarray, penalty: float, still: float, scale: int,
-               max_step: int) -> np.ndarray:
+               max_step: int, stand: float = 1.0) -> np.ndarray:
     """Integer (P, K) motion prior: ``penalty * (|s - e| - min_s |s - e|)`` for advances
     ``s = 0..K-1``, so walking on at the expected advance is free and a half step lets
     its two neighbours tie. ``still`` (0..1, ``1 - similarity.novelty``): how much this
-    frame repeats the last view. A walker whose view stands still is standing still, so
-    a repeated view carries the stand-still prior instead (``penalty * s``), in
-    proportion. (Keeping walking on at the track's pace free as well, as the sliding
-    window did for featureless stretches, let a stop drift on along the route: the
-    Gardens Point day stop walk went P 0.90 / R 0.84 -> 0.996 / 0.98; no other tuning
-    walk changed.)"""
+    frame repeats the last view. A repeated view makes standing still free; walking on
+    at the track's pace costs ``stand`` of the stand-still prior ``penalty * s``
+    (``FlowParams.still_stand``: 0 keeps it free, for a camera that moves over
+    featureless ground; 1 holds a walker's stop)."""
     k = int(min(max_step, np.ceil(expected.max()) + 2))
     s = np.arange(max(k, 2), dtype=np.float64)
     d = np.abs(s[None, :] - expected[:, None])
     cost = penalty * (d - d.min(axis=1, keepdims=True))
     if still > 0:
-        cost = (1.0 - still) * cost + still * (penalty * s[None, :])
+        prior = penalty * s[None, :]
+        repeat = stand * prior + (1.0 - stand) * np.minimum(cost, prior)
+        cost = (1.0 - still) * cost + still * repeat
     return np.rint(cost * scale).astype(np.int64)
 
 
