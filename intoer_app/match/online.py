@@ -60,7 +60,7 @@ MAX_STEP = 32  # most route columns one frame may advance (a long gap is a camer
 
 def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray) -> float:
     """The fixed ``c`` if given, else the route-derived one."""
-    return auto_hidden_cost(route_z) if params.c == "auto" else float(params.c)
+    return auto_hidden_cost(route_z, params.c_kappa) if params.c == "auto" else float(params.c)
 
 
 def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
@@ -71,7 +71,8 @@ def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std
     r = check_route(route_desc, route_mean, route_std)
     route_z = standardize(r, route_mean, route_std)
     c = resolve_hidden_cost(params, route_z)
-    axis = RouteAxis(len(route_z), route_times if params.fill_gaps else None)
+    axis = RouteAxis(len(route_z), route_times if params.fill_gaps else None, params.gap_factor,
+                     params.max_fill_s)
     return route_z, c, axis, axis.hidden_costs(c)
 
 
@@ -221,8 +222,9 @@ class OnlineFlowMatcher:
         self.params = p = params or FlowParams()
         rows = check_route_rows(route_desc, route_mean, route_std)
         self.route = RouteVectors(rows, route_mean, route_std, code_map, prepared)
-        self.c = float(p.c) if p.c != "auto" else hidden_cost_from_spread(self.route.spread)
-        self.axis = RouteAxis(len(self.route), route_times if p.fill_gaps else None)
+        self.c = float(p.c) if p.c != "auto" else hidden_cost_from_spread(self.route.spread, p.c_kappa)
+        self.axis = RouteAxis(len(self.route), route_times if p.fill_gaps else None, p.gap_factor,
+                              p.max_fill_s)
         n = self.axis.frame_of.size
         self._sub = SubColumns(n, p.subdivide)
         hid = np.broadcast_to(np.asarray(self.axis.hidden_costs(self.c), np.float64), (n,))
@@ -237,7 +239,8 @@ class OnlineFlowMatcher:
         self._pace_switch = np.rint(np.abs(self._paces[:, None] - self._paces[None, :])
                                     * p.pace_switch_cost * p.scale).astype(np.int64)
         self._std = RunningStandardizer(route_mean, route_std, p.prior_frames)
-        self._entry = RouteEntry(p.entry_prior, p.entry_free, p.entry_after, p.window)
+        self._entry = RouteEntry(p.entry_prior, p.entry_free, p.entry_after, p.window,
+                                 p.entry_off_confidence, p.entry_fix_confidence)
         self._sparse = p.candidates == "auto" and self._sub.n_sub > SPARSE_ABOVE
         self._col_of_frame = np.flatnonzero(self.axis.real)  # graph column of each route frame
         self._t = 0

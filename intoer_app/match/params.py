@@ -13,6 +13,9 @@ from typing import Literal
 import numpy as np
 
 from intoer_app.errors import ConfigError
+from intoer_app.match.hidden_cost import KAPPA
+from intoer_app.match.route_axis import GAP_FACTOR, MAX_FILL_S
+from intoer_app.match.route_entry import FIX_CONFIDENCE, OFF_CONFIDENCE
 
 
 @dataclass(frozen=True)
@@ -102,6 +105,15 @@ class FlowParams:
         frame). 8.0: the same figures as 3.0 on every tuning walk, and a recording gap
         whose walked part resembles what follows stays "off route" 10+ frames longer
         (tests/test_match_memory_and_gaps.py).
+    ``c_kappa``: with ``c = "auto"``, how many spreads of the route's far-frame cosines a
+        match must beat (``hidden_cost.py``; 1.0: the first design's value, Gardens
+        Point c = 0.96).
+    ``gap_factor``, ``max_fill_s``: with ``fill_gaps``, a recording step this many times
+        the usual spacing has frames missing in it, filled with at most this much
+        walking (``route_axis.py``; 1.5 and 60 s, from the first design).
+    ``entry_off_confidence``, ``entry_fix_confidence``: an "off route" answer this
+        confident counts towards ``entry_after``; a matched answer this confident is the
+        walk's first fix (``route_entry.py``; 0.5 and 0.7, study (i)).
     ``confidence_tau``: distance units of the confidence scale (``online`` module doc;
         0.2 = three frames of clear evidence give 0.95), kept from the first design.
     ``switch_cost``: extra cost on edges between a matching and a hidden node, so that
@@ -168,6 +180,11 @@ class FlowParams:
     active_frames: int = 100
     still_baseline_s: float = 1.0
     still_stand: float = 0.0
+    c_kappa: float = KAPPA
+    gap_factor: float = GAP_FACTOR
+    max_fill_s: float = MAX_FILL_S
+    entry_off_confidence: float = OFF_CONFIDENCE
+    entry_fix_confidence: float = FIX_CONFIDENCE
 
     def __post_init__(self) -> None:
         if self.candidates not in ("auto", "all"):
@@ -188,6 +205,11 @@ class FlowParams:
             raise ConfigError(f"match params: still_cosine must be in [0, 1], got {self.still_cosine}")
         if self.relocalize_cost < 0 or self.pace_switch_cost < 0 or self.pace_cost < 0:
             raise ConfigError("match params: relocalize_cost, pace_cost and pace_switch_cost must be >= 0")
+        if not (self.c_kappa > 0 and self.gap_factor > 1 and self.max_fill_s >= 0):
+            raise ConfigError("match params: c_kappa must be > 0, gap_factor > 1, max_fill_s >= 0")
+        for name in ("entry_off_confidence", "entry_fix_confidence", "still_stand"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"match params: {name} must be in [0, 1], got {getattr(self, name)}")
         if self.subdivide < 1 or not self.confidence_tau > 0:
             raise ConfigError("match params: subdivide must be >= 1 and confidence_tau > 0")
         if self.entry_prior < 0 or self.entry_free < 1 or self.entry_after < 1:

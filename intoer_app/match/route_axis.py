@@ -41,15 +41,16 @@ def usual_spacing(timestamps) -> float | None:
 class RouteAxis:
     """Maps the graph's columns to route frames (``-1`` = unrecorded)."""
 
-    def __init__(self, n_frames: int, timestamps: np.ndarray | None = None) -> None:
-        self.frame_of = self._columns(n_frames, timestamps)
+    def __init__(self, n_frames: int, timestamps: np.ndarray | None = None,
+                 gap_factor: float = GAP_FACTOR, max_fill_s: float = MAX_FILL_S) -> None:
+        self.frame_of = self._columns(n_frames, timestamps, gap_factor, max_fill_s)
         self.real = self.frame_of >= 0
         self.has_gaps = not bool(self.real.all())
         # for ``confidence_from_dp``: None when every column is a recorded frame
         self.recorded = self.real if self.has_gaps else None
 
     @staticmethod
-    def _columns(n: int, timestamps: np.ndarray | None) -> np.ndarray:
+    def _columns(n: int, timestamps: np.ndarray | None, gap_factor: float, max_fill_s: float) -> np.ndarray:
         ident = np.arange(n, dtype=np.int64)
         if timestamps is None or n < 3:
             return ident
@@ -60,8 +61,8 @@ class RouteAxis:
         if np.count_nonzero(dt > 0) < 2 or np.any(dt < 0):
             return ident  # no usable clock (all equal, or not in order)
         usual = usual_spacing(ts)
-        fill = np.where(dt >= GAP_FACTOR * usual, np.rint(dt / usual) - 1, 0)
-        fill = np.clip(fill, 0, round(MAX_FILL_S / usual)).astype(np.int64)
+        fill = np.where(dt >= gap_factor * usual, np.rint(dt / usual) - 1, 0)
+        fill = np.clip(fill, 0, round(max_fill_s / usual)).astype(np.int64)
         if not fill.any():
             return ident
         out = np.full(n + int(fill.sum()), -1, np.int64)

@@ -39,6 +39,8 @@ class RouteEntry:
     entry_free: int
     entry_after: int
     window: int
+    off_confidence: float = OFF_CONFIDENCE
+    fix_confidence: float = FIX_CONFIDENCE
     off_run: int = 0  # consecutive confident "off route" answers before any fix
     armed: bool = False
     since_fix: int | None = None  # frames since the first fix, None before it
@@ -60,9 +62,9 @@ class RouteEntry:
         if self.since_fix is not None:
             self.since_fix += 1
             return
-        if matched and confidence >= FIX_CONFIDENCE:
+        if matched and confidence >= self.fix_confidence:
             self.since_fix = 0
             return
-        self.off_run = self.off_run + 1 if (not matched and confidence >= OFF_CONFIDENCE) else 0
+        self.off_run = self.off_run + 1 if (not matched and confidence >= self.off_confidence) else 0
         if self.off_run >= self.entry_after:
             self.armed = True
