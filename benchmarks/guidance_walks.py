@@ -45,9 +45,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 import study_common as sc  # noqa: E402
-import cv2  # noqa: E402
 
 from intoer_app.capture.frame import Frame  # noqa: E402
+from intoer_app.capture.replay import list_images, read_image  # noqa: E402
 from intoer_app.evaluation.embed_cache import CachedEmbedder  # noqa: E402
 from intoer_app.evaluation.product_walk import product_walk  # noqa: E402
 from intoer_app.evaluation.protocols import FPS, WalkSpec, all_walks  # noqa: E402
@@ -66,9 +66,9 @@ def spec_frames(folder: Path, frames: tuple[int, ...], times: np.ndarray,
     """The frames of an honest walk (``evaluation/protocols.py``): original frames of a
     traverse folder, in the spec's order, on the spec's own clock, with sensor noise
     where the walker stands still."""
-    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".png", ".jpg", ".jpeg"))
+    files = list_images(folder)
     for k, (i, t) in enumerate(zip(frames, times)):
-        image = cv2.imread(str(files[i]), cv2.IMREAD_COLOR)
+        image = read_image(files[i])
         if noise and noise[k] >= 0:
             rng = np.random.default_rng(noise[k])
             image = np.clip(image + rng.normal(0.0, 2.0, image.shape), 0, 255).astype(np.uint8)

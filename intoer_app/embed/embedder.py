@@ -107,10 +107,7 @@ class Embedder:
         so the matcher can work on stored codes without decoding a whole route."""
         from intoer_app.match.route_vectors import CodeMap
 
-        if self.code_kind == "affine":
-            lo, hi = self.bundle.lo, self.bundle.hi
-            return CodeMap(np.asarray(lo, np.float32), ((hi - lo) / np.float32(255.0)).astype(np.float32))
-        return CodeMap(np.zeros(self.dim, np.float32), np.full(self.dim, 1.0 / 255.0, np.float32))
+        return CodeMap.of(self.decode, self.dim)
 
     def embed(self, image_bgr: np.ndarray) -> np.ndarray:
         """(dim,) uint8 code of one HxWx3 uint8 BGR frame."""

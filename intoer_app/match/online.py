@@ -150,15 +150,15 @@ def confidence_from_margins(bm: np.ndarray, bh: np.ndarray, column: int, matched
 
 class SubColumns:
     """The route at ``u`` columns per frame: a walk slower or faster than the recording
-    lies between recorded frames most of the time, and at half-frame resolution the
-    paces 0.5, 1, 1.5 and 2 each advance a whole number of columns per frame, so each
+    lies between recorded frames most of the time, and at ``u`` = 6 the paces in sixths
+    (``FlowParams.paces``) each advance a whole number of columns per frame, so each
     pace hypothesis has one free step and cannot drift at another pace for free (with
     whole frames, pace 1.5 alternated steps 1 and 2 at no cost and so followed a
     pace-2 walk lagging behind it). An in-between column costs the linear blend of its
     two frames' costs."""
 
     def __init__(self, n: int, u: int) -> None:
-        self.u, self.n = int(u), int(n)
+        self.u = int(u)
         t = np.arange((n - 1) * self.u + 1) / self.u
         self._lo = np.floor(t).astype(np.int64)
         self._fr = t - self._lo
@@ -166,10 +166,7 @@ class SubColumns:
 
     def spread(self, x: np.ndarray) -> np.ndarray:
         """Per-frame values -> per-column values (linear in between)."""
-        if self.u == 1:
-            return np.asarray(x, np.float64)
-        x = np.asarray(x, np.float64)
-        return x[self._lo] * (1.0 - self._fr) + x[self._hi] * self._fr
+        return self.spread_at(x, None)
 
     @property
     def n_sub(self) -> int:
@@ -183,11 +180,13 @@ class SubColumns:
     def hi(self) -> np.ndarray:
         return self._hi
 
-    def spread_at(self, x: np.ndarray, at: np.ndarray) -> np.ndarray:
-        """``spread(x)[at]`` without building the whole spread."""
+    def spread_at(self, x: np.ndarray, at: np.ndarray | None) -> np.ndarray:
+        """``spread(x)[at]`` without building the whole spread (None: every column)."""
         x = np.asarray(x, np.float64)
         if self.u == 1:
-            return x[at]
+            return x if at is None else x[at]
+        if at is None:
+            return x[self._lo] * (1.0 - self._fr) + x[self._hi] * self._fr
         fr = self._fr[at]
         return x[self._lo[at]] * (1.0 - fr) + x[self._hi[at]] * fr
 
@@ -198,11 +197,9 @@ class SubColumns:
     def column(self, sub: int, cost: np.ndarray | None) -> int:
         """The frame a column stands for: the nearer one, the cheaper on a tie."""
         lo, hi, fr = int(self._lo[sub]), int(self._hi[sub]), float(self._fr[sub])
-        if fr < 0.5:
-            return lo
-        if fr > 0.5 or cost is None:
-            return hi if fr > 0.5 else lo
-        return lo if cost[lo] <= cost[hi] else hi
+        if fr != 0.5:
+            return lo if fr < 0.5 else hi
+        return lo if cost is None or cost[lo] <= cost[hi] else hi
 
 
 class OnlineFlowMatcher:
@@ -210,8 +207,8 @@ class OnlineFlowMatcher:
 
     ``route_desc``: decoded float descriptors, or the route's stored uint8 codes with
     ``code_map`` (``route_vectors.CodeMap``): the route is then never expanded to floats.
-    ``FlowParams.candidates``: "all" steps every route column every frame (exact);
-    "auto" (shipped) steps only the columns the walk may be at -- those whose path cost
+    ``FlowParams.candidates``: "all" (shipped) steps every route column every frame
+    (exact); "auto" steps only the columns the walk may be at -- those whose path cost
     is within ``active_beam`` of the cheapest, where they can reach in one frame, and
     around the ``index_candidates`` frames the route index finds most alike to the
     frame (relocalization) -- so the work per frame follows the walk, not the route."""
@@ -233,7 +230,7 @@ class OnlineFlowMatcher:
         self._sw = int(round(p.switch_cost * p.scale))
         self._cap = int(round(p.relocalize_cost * p.scale)) if p.relocalize_cost > 0 else None
         # the route's own clock: seconds per column (None: no clock, count frames)
-        self._spacing = usual_spacing(route_times) if p.fill_gaps or route_times is not None else None
+        self._spacing = usual_spacing(route_times)
         self._paces = np.asarray(p.paces, np.float64)
         # changing pace by dv costs pace_switch_cost * dv (0.5 -> 1.5 at once: 1 x cost)
         self._pace_switch = np.rint(np.abs(self._paces[:, None] - self._paces[None, :])
@@ -325,21 +322,22 @@ class OnlineFlowMatcher:
         else:
             real, near = None, None
         # distances of the frames this step needs (all of them when stepping every column)
-        cols_needed = np.arange(self.axis.frame_of.size) if real is None else \
-            np.unique(np.concatenate([self._sub.lo[real[real >= 0]], self._sub.hi[real[real >= 0]]]))
-        frames = self.axis.frame_of[cols_needed]
-        frames = frames[frames >= 0]
-        sim = self.route.cos(z, frames if real is not None else None)
+        frames = None
+        if real is not None:
+            cols_needed = np.unique(np.concatenate([self._sub.lo[real[real >= 0]], self._sub.hi[real[real >= 0]]]))
+            frames = self.axis.frame_of[cols_needed]
+            frames = frames[frames >= 0]
+        sim = self.route.cos(z, frames)
         col_cost = np.full(self.axis.frame_of.size, self.c, np.float64)
         frame_cost = np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32)
         frame_cost = discount_evidence(frame_cost, self.c, new)
-        col_cost[self._col_of_frame[frames] if real is not None else self._col_of_frame] = frame_cost
-        at = np.arange(self._sub.n_sub) if real is None else np.where(real >= 0, real, 0)
+        col_cost[self._col_of_frame if frames is None else self._col_of_frame[frames]] = frame_cost
+        at = None if real is None else np.where(real >= 0, real, 0)
         d = np.rint(self._sub.spread_at(col_cost, at) * p.scale).astype(np.int64)
-        hid = self._hid[at]
+        hid = self._hid if at is None else self._hid[at]
         d = np.where(d < hid + 2 * self._sw, d, BIG)  # dominated: "off route" is cheaper
         entry = self._entry.costs(self.axis.frame_of.size)
-        entry = np.zeros(at.size, np.int64) if entry is None else \
+        entry = np.zeros(d.size, np.int64) if entry is None else \
             np.rint(self._sub.spread_at(entry, at) * p.scale).astype(np.int64)
         if real is not None:
             blocker = real < 0

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from intoer_app.match.hidden_cost import far_cosine_spread_vectors
 from intoer_app.match.similarity import _EPS
 
 CHUNK = 2048  # rows converted to float at a time
@@ -74,6 +75,15 @@ class CodeMap:
     lo: np.ndarray  # (D,) float32
     step: np.ndarray  # (D,) float32
 
+    @classmethod
+    def of(cls, decode, dim: int) -> "CodeMap":
+        """The map of a ``decode`` (codes -> floats) that is affine per dimension, as both
+        of the model's codes are; the one derivation the route file's index and the
+        matcher share."""
+        lo = np.asarray(decode(np.zeros((1, dim), np.uint8)), np.float32)[0]
+        step = np.asarray(decode(np.ones((1, dim), np.uint8)), np.float32)[0] - lo
+        return cls(lo, step)
+
 
 class RouteVectors:
     """Cosines between a standardized query and the route's frames (see the module doc).
@@ -103,8 +113,6 @@ class RouteVectors:
         self.index = np.empty((len(self.rows), self._proj.shape[1]), np.float32)
         for i in range(0, len(self.rows), CHUNK):
             self.index[i:i + CHUNK] = self.z(np.arange(i, min(i + CHUNK, len(self.rows)))) @ self._proj
-        from intoer_app.match.hidden_cost import far_cosine_spread_vectors
-
         self.spread = far_cosine_spread_vectors(self)
 
     def prepared(self) -> RouteIndex:
@@ -147,7 +155,7 @@ class RouteVectors:
             return (base + self.rows[frames].astype(np.float32) @ w) / self.norm[frames]
         out = np.empty(len(self), np.float32)
         for i in range(0, len(self), CHUNK):
-            out[i:i + CHUNK] = base + self.rows[i:i + CHUNK].astype(np.float32) @ w
+            out[i:i + CHUNK] = base + self.rows[i:i + CHUNK].astype(np.float32, copy=False) @ w
         return out / self.norm
 
     def z(self, frames: np.ndarray) -> np.ndarray:

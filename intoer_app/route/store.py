@@ -181,9 +181,7 @@ def finish_route(path: Path, decode) -> None:
         if len(codes) < 2:
             raise RouteFileError(f"{path}: route has {len(codes)} frames; at least 2 are needed")
         mean, std = _two_pass_stats(len(codes), lambda a, b: np.asarray(decode(codes[a:b]), np.float64))
-        lo = np.asarray(decode(np.zeros((1, dim), np.uint8)), np.float32)[0]
-        step = np.asarray(decode(np.ones((1, dim), np.uint8)), np.float32)[0] - lo
-        index = RouteVectors(codes, mean, std, CodeMap(lo, step)).prepared()
+        index = RouteVectors(codes, mean, std, CodeMap.of(decode, dim)).prepared()
         db.executemany("INSERT OR REPLACE INTO stats VALUES (?, ?)",
                        [("mean", mean.tobytes()), ("std", std.tobytes()), *index.blobs().items()])
         db.execute("INSERT OR REPLACE INTO meta VALUES ('complete', '1')")
