@@ -49,7 +49,10 @@ def test_virtual_clock_preempt_order_and_staleness(tmp_path):
     timeline = engine.close()
 
     rows = read_timeline(tmp_path / "timeline.csv")
-    assert [(r["cue"], r["status"]) for r in rows] == [(e.cue, e.status) for e in timeline]
+    # timeline.csv is in time order (the engine logs in decision order)
+    assert [(r["cue"], r["status"]) for r in rows] == [
+        (e.cue, e.status) for e in sorted(timeline, key=lambda e: e.time_s)]
+    assert [float(r["time_s"]) for r in rows] == sorted(float(r["time_s"]) for r in rows)
     by_text = {e.text: e for e in timeline}
     # The urgent cue cuts the long one exactly where it arrived.
     first = by_text[LONG]
@@ -107,9 +110,8 @@ def test_earcons_still_play_when_speech_fails(tmp_path):
         ("off_route", "played", "failed"), ("info", "dropped", "failed")]
     audio, _ = read_wav(tmp_path / "cues.wav")
     ear = make_earcon("off_route")
-    start = int(0.5 * SR)
-    assert len(audio) == start + len(ear)
-    assert np.array_equal(audio[start:], ear)
+    assert len(audio) == len(ear)  # the WAV starts at its first sound (t = 0.5 s)
+    assert np.array_equal(audio, ear)
 
 
 def test_realtime_urgent_cuts_long_cue(tmp_path):
@@ -127,7 +129,9 @@ def test_realtime_urgent_cuts_long_cue(tmp_path):
     assert long.duration_s < 4.0  # the long sentence is about 6 s: it was cut
     assert off.time_s == pytest.approx(long.time_s + long.duration_s, abs=0.3)
     audio, _ = read_wav(tmp_path / "cues.wav")
-    assert len(audio) / SR == pytest.approx(off.time_s + off.duration_s, abs=0.05)
+    # The engine runs on the monotonic clock (hours since boot): the WAV starts at
+    # the first sound, not at zero.
+    assert len(audio) / SR == pytest.approx(off.time_s + off.duration_s - long.time_s, abs=0.05)
 
 
 def test_device_sink_falls_back_to_wav_and_warns_once(tmp_path, caplog):

@@ -30,6 +30,13 @@ class Camera(Protocol):
     def close(self) -> None: ...
 
 
+def is_live(camera: Camera) -> bool:
+    """True for a camera filming now (frames stamped on ``time.monotonic``, the loop's
+    clock); False for a replay, whose frames carry their own recorded times and must
+    never be dropped for being late, since no one is waiting on them."""
+    return bool(getattr(camera, "live", False))
+
+
 def frames(camera: Camera) -> Iterator[Frame]:
     """Open ``camera``, yield its frames until it ends, and always close it."""
     camera.open()

@@ -67,6 +67,7 @@ class LiveCamera:
     """
 
     name: str = "live"
+    live: bool = True  # frames stamped on the monotonic clock as they are captured
 
     def __init__(self, backoff: Backoff | None = None,
                  on_event: Callable[[CameraEvent], None] | None = None,

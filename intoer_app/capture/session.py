@@ -8,6 +8,8 @@ Layout::
     events.csv      time,frame,kind,value    (buttons, camera/gnss lost/back, nav start/finish)
     cues.csv        time,frame,kind,text,priority                       (navigate)
     positions.csv   frame,route_index,confidence                        (navigate)
+    heard.csv       what the audio engine did with each cue: time, cue, text, played /
+                    preempted / dropped and why (navigate; written once audio drained)
 
 ``events.csv``'s ``frame`` is the seq of the last frame localized before the event was
 applied (-1: before any), which is where a replay injects it again. Floats are written
@@ -220,6 +222,17 @@ class SessionWriter:
         tmp = self.folder / "manifest.json.tmp"
         tmp.write_text(json.dumps(self.manifest, indent=2, sort_keys=True) + "\n", encoding="utf-8")
         os.replace(tmp, self.folder / "manifest.json")
+
+
+def write_heard(folder: Path, timeline: list) -> None:
+    """``heard.csv`` of a navigate session (the audio timeline), so ``intoer replay``
+    can check what the user heard, not only what the policy issued."""
+    from intoer_app.speak.sinks import write_timeline
+
+    try:
+        write_timeline(Path(folder) / "heard.csv", timeline)
+    except OSError as exc:
+        log.error("session %s: cannot write heard.csv (%s)", folder, exc.strerror)
 
 
 def _jsonable(value: Any) -> Any:

@@ -36,6 +36,7 @@ class WebcamCamera(LiveCamera):
         super().__init__(backoff=backoff, on_event=on_event, width=width, height=height, fps=fps)
         self.source = parse_webcam_source(source)
         self.is_file = isinstance(self.source, str) and Path(self.source).is_file()
+        self.live = not self.is_file  # a video file replays with its own timestamps
         self.name = f"webcam:{self.source}"
         self.max_failed_reads = max_failed_reads
         self._cap: cv2.VideoCapture | None = None

@@ -31,6 +31,11 @@ class _Printer:
         self.engine = engine
         self.echo = echo
 
+    @property
+    def timeline(self) -> list:
+        """What happened to every cue (complete once the engine is closed)."""
+        return list(self.engine.timeline) if self.engine is not None else []
+
     def say(self, cue: Cue) -> None:
         if self.echo:
             print(f"[{cue.time:8.2f}s] {cue.kind.value:16s} {cue.text}", file=sys.stdout, flush=True)

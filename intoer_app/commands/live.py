@@ -12,15 +12,13 @@ import logging
 import signal
 from pathlib import Path
 
+from intoer_app.capture.camera import is_live
 from intoer_app.config import build
 from intoer_app.gnss.reader import GnssCamera, GnssReader, GnssSettings
 from intoer_app.inputs.sources import ButtonSettings, open_buttons
 from intoer_app.nav.realtime import RealtimeLoop, RealtimeSettings
 
 log = logging.getLogger(__name__)
-
-LIVE_KINDS = ("webcam", "oak", "realsense")
-
 
 def add_live_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("live device")
@@ -35,8 +33,7 @@ def add_live_flags(p: argparse.ArgumentParser) -> None:
 
 
 def wants_realtime(args: argparse.Namespace, camera) -> bool:
-    live = camera.name.split(":", 1)[0] in LIVE_KINDS
-    return bool(live or args.realtime or args.session_out or args.buttons or args.gnss)
+    return bool(is_live(camera) or args.realtime or args.session_out or args.buttons or args.gnss)
 
 
 def open_gnss(port: str | None, table: dict, source: str) -> GnssReader | None:
@@ -54,7 +51,7 @@ def open_button_source(spec: str | None, table: dict, source: str):
 
 
 def run_live(args: argparse.Namespace, table: dict, camera, pipe, say, *, kind: str,
-             route_file: Path | None, settings: dict) -> dict:
+             route_file: Path | None, settings: dict, on_step=None) -> dict:
     """Run the real-time loop with whatever live inputs were asked for; returns stats."""
     from intoer_app.capture.session import SessionWriter
 
@@ -70,7 +67,7 @@ def run_live(args: argparse.Namespace, table: dict, camera, pipe, say, *, kind: 
                                 route_file=str(route_file) if route_file else "",
                                 model_sha256=pipe.embedder.manifest_sha256, settings=settings)
     loop = RealtimeLoop(camera, pipe.core, say=say, buttons=buttons, session=session,
-                        max_fps=rt.max_fps, stats_every_s=rt.stats_every_s)
+                        max_fps=rt.max_fps, stats_every_s=rt.stats_every_s, on_step=on_step)
     previous = signal.signal(signal.SIGTERM, lambda *_: loop.stop())
     stats = None
     try:

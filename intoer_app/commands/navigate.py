@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import logging
 from pathlib import Path
+from typing import Callable, Iterator
 
 from intoer_app.capture.camera import frames, open_camera
 from intoer_app.commands.live import add_live_flags, run_live, wants_realtime
@@ -17,7 +19,8 @@ from intoer_app.errors import CaptureError
 from intoer_app.nav.assemble import build_pipeline
 from intoer_app.nav.walk import WalkLog, run_walk
 from intoer_app.speak.cue import Cue, CueKind, Priority
-from intoer_app.commands.audio import add_audio_flags, open_audio
+from intoer_app.commands.audio import add_audio_flags, audio_settings, open_audio
+from intoer_app.nav.core import StepResult
 
 log = logging.getLogger(__name__)
 
@@ -47,22 +50,28 @@ def run(args: argparse.Namespace) -> int:
     if wants_realtime(args, camera):
         settings = {"matcher": args.matcher, "match": dataclasses.asdict(params),
                     "policy": dataclasses.asdict(policy),
+                    "audio": dataclasses.asdict(audio_settings(table)),
                     "model_dir": str(args.model_dir) if args.model_dir else None}
-        with open_audio(args, table) as audio:
+        with positions_writer(args.positions) as on_step, open_audio(args, table) as audio:
             try:
                 summary = run_live(args, table, camera, pipe, audio.say, kind="navigate",
-                                   route_file=args.route, settings=settings)
+                                   route_file=args.route, settings=settings, on_step=on_step)
             except CaptureError:
                 # The wearer cannot read the log: say why navigation did not start.
                 audio.say(Cue(CueKind.CAMERA_LOST, "Camera not found. Check the cable.",
                               Priority.URGENT, earcon="camera_lost"))
                 raise
+        if args.session_out:
+            from intoer_app.capture.session import write_heard
+
+            write_heard(args.session_out, audio.timeline)  # what was heard, once drained
         print(json.dumps(summary))
         return 0
-    with open_audio(args, table) as audio:
+    with positions_writer(args.positions) as on_step, open_audio(args, table) as audio:
         walk = run_walk(frames(camera), pipe.core, say=audio.say)
-    if args.positions:
-        write_positions(walk, args.positions)
+        if on_step is not None:
+            for step in walk.steps:
+                on_step(step)
     print(json.dumps(summarize(walk)))
     return 0
 
@@ -73,11 +82,19 @@ def summarize(walk: WalkLog) -> dict:
             "off_route_frames": sum(p < 0 for p in pred), "cues": len(walk.cues)}
 
 
-def write_positions(walk: WalkLog, path: Path) -> None:
+@contextlib.contextmanager
+def positions_writer(path: Path | None) -> Iterator[Callable[[StepResult], None] | None]:
+    """``--positions``: one CSV row per frame as it is localized (both loops), so a walk
+    cut short keeps every row up to the cut; None when no file was asked for."""
+    if path is None:
+        yield None
+        return
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", encoding="utf-8") as fh:
+    with path.open("w", encoding="utf-8", buffering=1) as fh:
         fh.write("frame,timestamp,route_index,confidence\n")
-        for s in walk.steps:
+
+        def write(s: StepResult) -> None:
             idx = "" if s.match is None or s.match.route_index is None else s.match.route_index
             conf = "" if s.match is None else f"{s.match.confidence:.3f}"
             fh.write(f"{s.seq},{s.timestamp:.3f},{idx},{conf}\n")
+        yield write

@@ -2,19 +2,25 @@
 
 The session's manifest names the route file, the model and every setting the live run
 used; the same frames, events and settings go through the same core, and the result is
-compared row by row with what the live run wrote.
+compared row by row with what the live run wrote: the positions, the cues the policy
+issued, and what the user heard (``heard.csv``: each cue played, cut or dropped, at what
+time), the replay's cues being rendered by the same audio engine on the frames' clock.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import tempfile
 from pathlib import Path
 
 from intoer_app.capture.session import (CUES_HEADER, POSITIONS_HEADER, cue_row, position_row,
                                         read_csv_rows, write_csv)
 from intoer_app.capture.session_camera import SessionCamera
 from intoer_app.errors import CaptureError, ModelError
+
+
+HEARD_TOLERANCE_S = 0.5  # a cue is offered to live audio one embed+match after its frame
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,6 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model-dir", type=Path, default=None,
                    help="model folder (default: the bundled one; must match the session's model)")
     p.add_argument("--paced", action="store_true", help="replay at the recorded rate")
+    p.add_argument("--time-tolerance", type=float, default=HEARD_TOLERANCE_S, metavar="S",
+                   help="how far (s) a heard cue's time may differ from the live run's "
+                        f"(live audio starts a cue when the CPU got to it; default {HEARD_TOLERANCE_S})")
     p.set_defaults(func=run)
 
 
@@ -79,6 +88,47 @@ def compare(session: Path, cue_rows: list[list[str]], pos_rows: list[list[str]])
     return result
 
 
+def render_heard(cues, settings: dict, out: Path) -> list[dict]:
+    """What the user would have heard of ``cues``: the audio engine on the cues' clock,
+    with the live run's audio settings, into ``out`` (cues.wav + timeline.csv)."""
+    from intoer_app.speak.engine import AudioEngine
+    from intoer_app.speak.settings import AudioSettings
+    from intoer_app.speak.sinks import WavTimelineSink, read_timeline
+
+    audio = AudioSettings(**settings.get("audio", {}))
+    engine = AudioEngine(WavTimelineSink.in_dir(out, audio.sample_rate), audio,
+                         virtual_clock=True).start()
+    engine.say_all(cues)
+    engine.close()
+    return read_timeline(out / "timeline.csv")
+
+
+def compare_heard(session: Path, replay: list[dict], tolerance_s: float) -> dict:
+    """Same cues heard (kind, text, played/preempted/dropped) at times within tolerance."""
+    from intoer_app.speak.sinks import read_timeline
+
+    path = session / "heard.csv"
+    if not path.exists():
+        return {"live": 0, "replay": len(replay), "identical": None,
+                "first_difference": None, "note": "session has no heard.csv (older session)"}
+    live = read_timeline(path)
+
+    def same(a: dict, b: dict) -> bool:
+        return (a["cue"], a["text"], a["status"]) == (b["cue"], b["text"], b["status"]) \
+            and abs(float(a["time_s"]) - float(b["time_s"])) <= tolerance_s
+    diff = next((i for i, (a, b) in enumerate(zip(live, replay)) if not same(a, b)), None)
+    if diff is None and len(live) != len(replay):
+        diff = min(len(live), len(replay))
+    out = {"live": len(live), "replay": len(replay), "identical": diff is None,
+           "first_difference": diff}
+    if diff is not None:
+        def show(rows: list[dict]) -> str | None:
+            r = rows[diff] if diff < len(rows) else None
+            return None if r is None else f"{r['time_s']} {r['cue']} {r['status']} {r['text']!r}"
+        out["live_row"], out["replay_row"] = show(live), show(replay)
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     from intoer_app.nav.realtime import replay_session
 
@@ -93,6 +143,10 @@ def run(args: argparse.Namespace) -> int:
     pos_rows = [position_row(seq, m) for seq, m in log.positions]
     result = {"session": str(args.session), "frames": log.frames, "cues": len(cue_rows),
               "compare": compare(args.session, cue_rows, pos_rows)}
+    with tempfile.TemporaryDirectory(prefix="intoer-replay-") as tmp:
+        audio_out = args.out if args.out is not None else Path(tmp)
+        heard = render_heard(log.cues, manifest.get("settings", {}), audio_out)
+        result["compare"]["heard"] = compare_heard(args.session, heard, args.time_tolerance)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         write_csv(args.out / "cues.csv", CUES_HEADER, cue_rows)

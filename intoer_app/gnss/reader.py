@@ -162,6 +162,7 @@ class GnssCamera:
     def __init__(self, camera, gnss: GnssReader) -> None:
         self.camera, self.gnss = camera, gnss
         self.name = camera.name
+        self.live = bool(getattr(camera, "live", False))
 
     @property
     def events(self):

@@ -3,8 +3,16 @@
     capture thread --[slot of 1: newest frame wins]--> embed thread --[queue of 2]--> match thread
                                                                                         |-> say(cue)
 
-When embedding falls behind, the capture thread overwrites the waiting frame: a stale
-frame is dropped, never queued, so cues always describe where the user is now. The
+When embedding falls behind a live camera, the capture thread overwrites the waiting
+frame: a stale frame is dropped, never queued, so cues always describe where the user is
+now. A replay (image folder, video, session) is never dropped from: the capture thread
+waits for the embedder, so a replay through this loop gives exactly what the synchronous
+``nav/walk.run_walk`` gives.
+
+One clock end to end: live frames are stamped on ``time.monotonic`` (the loop's clock),
+so the start cue, button presses and camera events share it; a replay's clock is its
+frames' own timestamps, so the start cue is stamped with the first frame's time and a
+press with the time of the last frame localized. The
 match thread owns every call that changes navigation state (``localize``, button and
 camera events), so the core needs no locks, and it logs to the session exactly the
 order in which it applied them; ``intoer replay`` reproduces the same cues from that.
@@ -47,12 +55,16 @@ class LatestSlot:
         self._closed = False
         self.dropped = 0
 
-    def put(self, item: Any) -> None:
+    def put(self, item: Any, wait: bool = False) -> None:
+        """Hand over ``item``; ``wait``: block until the reader took the previous one
+        (replays) instead of replacing it (live). Returns at once once closed."""
         with self._cond:
+            while wait and self._has and not self._closed:
+                self._cond.wait()
             if self._has:
                 self.dropped += 1
             self._item, self._has = item, True
-            self._cond.notify()
+            self._cond.notify_all()
 
     def take(self, timeout: float | None = None) -> Any:
         """The newest item; None on timeout or when closed and empty."""
@@ -62,6 +74,7 @@ class LatestSlot:
             if not self._has:
                 return None
             item, self._item, self._has = self._item, None, False
+            self._cond.notify_all()
             return item
 
     def close(self) -> None:
@@ -135,13 +148,23 @@ class RealtimeLoop:
     ``SessionWriter`` of kind navigate. ``on_camera_event(kind, t)``: an extra hook
     for the caller (the core already resets its matcher window on ``camera_back``).
     ``max_fps`` caps how often frames are taken from the camera, to save battery.
+    ``drop_stale`` (default: the camera is live) lets a newer frame replace one the
+    embedder has not taken yet. ``on_step(step)`` receives every localized frame's
+    ``StepResult`` in the match thread (the positions file).
     """
 
     def __init__(self, camera, core, *, say: Callable[[Cue], None] | None = None,
                  buttons=None, session=None, max_fps: float | None = None,
                  on_camera_event: Callable[[str, float], None] | None = None,
-                 stats_every_s: float = 30.0, clock: Callable[[], float] = time.monotonic) -> None:
+                 stats_every_s: float = 30.0, clock: Callable[[], float] = time.monotonic,
+                 drop_stale: bool | None = None,
+                 on_step: Callable[[Any], None] | None = None) -> None:
+        from intoer_app.capture.camera import is_live
+
         self.camera, self.core = camera, core
+        self.live = is_live(camera)
+        self.drop_stale = self.live if drop_stale is None else drop_stale
+        self.on_step = on_step
         self.say, self.buttons, self.session = say, buttons, session
         self.max_fps = max_fps if max_fps and max_fps > 0 else None
         self.on_camera_event = on_camera_event
@@ -155,6 +178,8 @@ class RealtimeLoop:
         self._errors: list[BaseException] = []
         self._last_seq = -1
         self._last_t = 0.0
+        self._started = False
+        self._t0 = 0.0
 
     def stop(self) -> None:
         """Ask the loop to finish (e.g. from a SIGTERM handler); safe from any thread."""
@@ -167,14 +192,14 @@ class RealtimeLoop:
     def run(self, max_frames: int | None = None) -> LoopStats:
         """Open the camera, run until done, close everything; returns the stats."""
         self.camera.open()
-        t0 = self.clock()
+        t0 = self._t0 = self.clock()
         threads = [threading.Thread(target=self._guard, args=(self._capture, max_frames),
                                     name="capture", daemon=True),
                    threading.Thread(target=self._guard, args=(self._embed,), name="embed",
                                     daemon=True)]
         try:
-            self._emit(self.core.start(t0))
-            self._log_event(t0, "nav_start", "")
+            if self.live:
+                self._start(t0)
             for th in threads:
                 th.start()
             self._match_loop()
@@ -183,15 +208,29 @@ class RealtimeLoop:
             for th in threads:
                 th.join(timeout=5.0)
             self.camera.close()
-            t_end = self._last_t if self.stats.localized else t0
-            self._emit(self.core.finish(t_end))
-            self._log_event(t_end, "nav_finish", "")
-            self.stats.wall_s = self.clock() - t0
-            self.stats.dropped = self._slot.dropped
+            if self._started:
+                t_end = self._last_t if self.stats.localized else t0
+                self._emit(self.core.finish(t_end))
+                self._log_event(t_end, "nav_finish", "")
+            self._update_counts()
             log.info("realtime: %s", self.stats.line())
         if self._errors:
             raise self._errors[0]
         return self.stats
+
+    def _start(self, t: float) -> None:
+        self._started = True
+        self._last_t = t
+        self._emit(self.core.start(t))
+        self._log_event(t, "nav_start", "")
+
+    def _update_counts(self) -> None:
+        self.stats.wall_s = self.clock() - self._t0
+        self.stats.dropped = self._slot.dropped
+
+    def _stream_time(self, t: float) -> float:
+        """A live input's monotonic time, on a replay the time of the last frame."""
+        return t if self.live else self._last_t
 
     # --- threads --------------------------------------------------------------------
     def _guard(self, fn, *args) -> None:
@@ -234,7 +273,7 @@ class RealtimeLoop:
             next_at = t + period
             self.stats.captured += 1
             n += 1
-            self._slot.put((frame, t))
+            self._slot.put((frame, t), wait=not self.drop_stale)
 
     def _embed(self) -> None:
         while True:
@@ -276,10 +315,13 @@ class RealtimeLoop:
                 self._localize(item)
             if self.clock() >= next_stats:
                 next_stats = self.clock() + self.stats_every_s
+                self._update_counts()
                 log.info("realtime: %s", self.stats.line())
         self._controls()
 
     def _localize(self, item: _Embedded) -> None:
+        if not self._started:
+            self._start(item.frame.timestamp)
         t0 = self.clock()
         step = self.core.localize(item.frame, item.code)
         t1 = self.clock()
@@ -288,6 +330,8 @@ class RealtimeLoop:
         self.stats.localized += 1
         if self.session is not None:
             self.session.position(item.frame.seq, step.match)
+        if self.on_step is not None:
+            self.on_step(step)
         self._emit(step.cues)
         self.stats.end_to_end_ms.append((self.clock() - item.t_captured) * 1000.0)
 
@@ -311,9 +355,12 @@ class RealtimeLoop:
                 action = nav_action(ev)
                 if action is None:
                     continue
+                if not self._started:
+                    continue  # nothing to repeat or locate before the walk started
+                t = self._stream_time(ev.time)
                 self.stats.button_events += 1
-                self._log_event(ev.time, "button", action)
-                self._emit(self.core.on_button(action, ev.time))
+                self._log_event(t, "button", action)
+                self._emit(self.core.on_button(action, t))
 
     def _emit(self, cues: list[Cue]) -> None:
         for cue in cues:

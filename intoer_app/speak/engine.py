@@ -11,7 +11,8 @@ engine's own thread decides what is heard:
   same kind (or of the same pair: off/back on route, camera lost/back);
 * if speech fails the earcon still plays.
 
-Two clocks. Real time (live walks): ages and start times come from ``time.monotonic``.
+Two clocks. Real time (live walks): ages and start times come from ``time.monotonic``,
+the clock live frames are stamped with, so the timeline and the cues share one clock.
 Virtual (replays, ``intoer demo``, tests): each cue is placed at its own ``cue.time`` and
 playback takes exactly its audio duration, so rendering a replay is deterministic and
 independent of CPU speed. Every decision is logged to the sink's timeline.
@@ -94,7 +95,6 @@ class AudioEngine:
         self._queue: list[_Item] = []
         self._playing: _Playing | None = None
         self._seq = 0
-        self._t0 = time.monotonic()
         self._thread: threading.Thread | None = None
         self._drain = True
         self._vnow = 0.0
@@ -102,7 +102,6 @@ class AudioEngine:
     # ------------------------------------------------------------------ public API
     def start(self) -> "AudioEngine":
         if self._thread is None:
-            self._t0 = time.monotonic()
             self._thread = threading.Thread(target=self._run, name="intoer-audio", daemon=True)
             self._thread.start()
         return self
@@ -116,8 +115,9 @@ class AudioEngine:
             self.say(c)
 
     def now(self) -> float:
-        """Engine clock in seconds (real time since start; unused in virtual mode)."""
-        return time.monotonic() - self._t0
+        """Engine clock in seconds: ``time.monotonic``, the live frames' clock (unused
+        in virtual mode, where ``cue.time`` is the clock)."""
+        return time.monotonic()
 
     def close(self, drain: bool = True, timeout_s: float = 60.0) -> list[TimelineEntry]:
         """Finish (``drain``) or cut what is pending, stop the worker, close the sink."""

@@ -53,7 +53,15 @@ class Sink(Protocol):
 
 class WavTimelineSink:
     """Everything into ONE WAV (sounds placed at their start times, silence between)
-    plus a timeline CSV. Used for tests, replays and ``intoer demo``."""
+    plus a timeline CSV. Used for tests, replays, ``intoer demo`` and as the device's
+    fallback.
+
+    The WAV starts at the first sound (``origin_s``: the earliest played or preempted
+    timeline row's ``time_s`` is WAV time 0), so a stream stamped on the boot clock does
+    not begin with hours of silence. Sounds are written as they come: only the
+    latest, which a pre-emption may still cut, is held in memory, so a day-long walk
+    never needs the whole recording in memory.
+    """
 
     def __init__(self, wav_path: str | Path, csv_path: str | Path | None = None,
                  sample_rate: int = 22050) -> None:
@@ -61,7 +69,10 @@ class WavTimelineSink:
         self.csv_path = Path(csv_path) if csv_path else self.wav_path.with_name("timeline.csv")
         self.sample_rate = sample_rate
         self.entries: list[TimelineEntry] = []
-        self._segments: list[list] = []  # [start_sample, samples]
+        self.origin_s: float | None = None
+        self._wav = None
+        self._written = 0  # samples written so far
+        self._pending: list = []  # [start_sample, samples] of the latest sound
         self._closed = False
 
     @classmethod
@@ -70,46 +81,77 @@ class WavTimelineSink:
         d.mkdir(parents=True, exist_ok=True)
         return cls(d / "cues.wav", d / "timeline.csv", sample_rate)
 
+    def _sample(self, t_s: float) -> int:
+        return int(round((t_s - (self.origin_s or 0.0)) * self.sample_rate))
+
     def play(self, samples: np.ndarray, start_s: float) -> None:
-        start = int(round(start_s * self.sample_rate))
-        self._segments.append([start, np.asarray(samples, np.int16)])
+        if self.origin_s is None:
+            self.origin_s = float(start_s)
+        start = max(self._sample(start_s), self._written)
+        if self._pending:
+            self._flush(until=start)
+        self._pending = [start, np.asarray(samples, np.int16)]
 
     def stop(self, at_s: float) -> None:
-        if self._segments:
-            start, x = self._segments[-1]
-            keep = max(0, int(round(at_s * self.sample_rate)) - start)
+        if self._pending:
+            start, x = self._pending
+            keep = max(0, self._sample(at_s) - start)
             if keep < len(x):
                 x = x[:keep].astype(np.float64)
                 nf = min(len(x), int(0.004 * self.sample_rate))  # no click at the cut
                 if nf:
                     x[len(x) - nf:] *= np.linspace(1.0, 0.0, nf)
-                self._segments[-1][1] = np.round(x).astype(np.int16)
+                self._pending[1] = np.round(x).astype(np.int16)
 
     def record(self, entry: TimelineEntry) -> None:
         self.entries.append(entry)
 
-    def audio(self) -> np.ndarray:
-        end = max((s + len(x) for s, x in self._segments), default=0)
-        out = np.zeros(end, dtype=np.int32)
-        for s, x in self._segments:
-            out[s:s + len(x)] += x
-        return np.clip(out, -32768, 32767).astype(np.int16)
+    def _flush(self, until: int | None = None) -> None:
+        """Write the latest sound (cut where the next one starts) after the silence."""
+        import wave
+
+        start, x = self._pending
+        self._pending = []
+        if until is not None:
+            x = x[:max(0, until - start)]
+        if self._wav is None:
+            self.wav_path.parent.mkdir(parents=True, exist_ok=True)
+            self._wav = wave.open(str(self.wav_path), "wb")
+            self._wav.setnchannels(1)
+            self._wav.setsampwidth(2)
+            self._wav.setframerate(int(self.sample_rate))
+        gap = start - self._written
+        while gap > 0:
+            n = min(gap, 1 << 20)
+            self._wav.writeframes(np.zeros(n, "<i2").tobytes())
+            gap -= n
+        self._wav.writeframes(np.asarray(x, "<i2").tobytes())
+        self._written = start + len(x)
 
     def close(self) -> None:
         if self._closed:
             return
         self._closed = True
-        self.wav_path.parent.mkdir(parents=True, exist_ok=True)
-        write_wav(self.wav_path, self.audio(), self.sample_rate)
-        with self.csv_path.open("w", newline="") as fh:
-            w = csv.DictWriter(fh, fieldnames=TIMELINE_COLUMNS)
-            w.writeheader()
-            for e in self.entries:
-                row = asdict(e)
-                row["time_s"] = f"{e.time_s:.3f}"
-                row["duration_s"] = f"{e.duration_s:.3f}"
-                row["issued_s"] = f"{e.issued_s:.3f}"
-                w.writerow(row)
+        if self._pending:
+            self._flush()
+        if self._wav is None:
+            write_wav(self.wav_path, np.zeros(0, np.int16), self.sample_rate)
+        else:
+            self._wav.close()
+        write_timeline(self.csv_path, self.entries)
+
+
+def write_timeline(path: str | Path, entries: list[TimelineEntry]) -> None:
+    """``timeline.csv``: one row per cue decision, in time order."""
+    with Path(path).open("w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=TIMELINE_COLUMNS)
+        w.writeheader()
+        for e in sorted(entries, key=lambda e: e.time_s):
+            row = asdict(e)
+            row["time_s"] = f"{e.time_s:.3f}"
+            row["duration_s"] = f"{e.duration_s:.3f}"
+            row["issued_s"] = f"{e.issued_s:.3f}"
+            w.writerow(row)
 
 
 def read_timeline(path: str | Path) -> list[dict]:
