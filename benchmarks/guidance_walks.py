@@ -30,6 +30,7 @@ the several routes cut from one traverse do not re-run the network.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import json
 import os
@@ -107,6 +108,7 @@ class WalkResult:
     scores: dict = field(default_factory=dict)
     matches: list = field(default_factory=list)  # MatchResult per step (None = skipped)
     facts: object = None  # the RouteFacts the policy saw
+    cues: list = field(default_factory=list)  # the Cue objects, for --heard
 
 
 def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path | None = None,
@@ -139,7 +141,9 @@ def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path | None = 
         policy = pipe["core"].policy
         pos = policy.position_at(cue.time) if cue.kind is CueKind.WHERE_AM_I else policy.position
         heard.append(Heard(max(step["q"], 0), cue.kind.value, cue.text, pos))
+        cues.append(cue)
 
+    cues: list = []
     buttons = {s: ["where_am_i"] for s in qseq[WHERE_EVERY - 1::WHERE_EVERY]}
     ans = product_walk(spec_frames(w.route_dir, w.route_frames, w.route_times), feed(), embedder,
                        params=params, policy=settings, landmarks=spec_landmarks(w), name=w.name,
@@ -153,6 +157,7 @@ def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path | None = 
     res = WalkResult(w, len(w.route_frames), len(pred), gt.lo, gt.hi, pred, conf, state, position,
                      heard, list(ans.route.landmarks), time.perf_counter() - t0)
     res.matches = [s.match for s in log.steps]
+    res.cues = cues
     res.facts = pipe["core"].policy.route
     res.scores = score(res, settings)
     return res
@@ -482,6 +487,10 @@ def main(argv=None) -> int:
                     help="override a PolicySettings field (for studies, not for docs)")
     ap.add_argument("--match", action="append", default=[], metavar="KEY=VALUE",
                     help="override a FlowParams field (for studies, not for docs)")
+    ap.add_argument("--heard", action="store_true",
+                    help="also render each walk's cues through the audio engine (espeak-ng) "
+                         "and print what was heard: utterances/min, share in full, cut, dropped, "
+                         "seconds from 'ahead' finishing to 'reached'")
     a = ap.parse_args(argv)
     if not GP.is_dir():
         print(f"skip: datasets not found at {DATA}", file=sys.stderr)
@@ -526,11 +535,36 @@ def main(argv=None) -> int:
     a.json.parent.mkdir(parents=True, exist_ok=True)
     a.json.write_text(json.dumps({r.walk.name: {k: v for k, v in r.scores.items()}
                                   for r in results}, indent=1, default=str))
+    if a.heard:
+        print("\n" + heard_table(results))
     sw = sweep_table(sweep(results, settings))
     print("\n" + sw)
     if not a.no_docs and not overrides and not match_overrides:
         write_docs(results, tab, tot, settings, sw)
     return 0
+
+
+def heard_table(results: list[WalkResult]) -> str:
+    """What a user would hear of each walk: the cues through the real audio engine on
+    the frames' clock (the benchmark's where-am-I presses left out: no user presses
+    every 10 s)."""
+    from intoer_app.evaluation.heard import heard_stats
+    from intoer_app.speak.engine import render_to_wav
+
+    out = ["| walk | utterances/min | heard in full | cut | dropped | 'ahead' end to 'reached' s (min / median) |",
+           "|---|---|---|---|---|---|"]
+    with tempfile.TemporaryDirectory(prefix="intoer_heard_") as td:
+        for r in results:
+            cues = [c for c in r.cues if c.kind is not CueKind.WHERE_AM_I]
+            d = Path(td) / r.walk.name
+            timeline = render_to_wav(cues, d)
+            walk_s = float(r.walk.walk_times[-1] - r.walk.walk_times[0])
+            h = heard_stats([dataclasses.asdict(e) for e in timeline], walk_s)
+            dropped = ", ".join(f"{n} {k}" for k, n in h["dropped"].items()) or "0"
+            out.append(f"| {r.walk.name} | {h['utterances_per_min']} | {h['heard_in_full']}/{h['cues']} | "
+                       f"{h['cut']} | {dropped} | {h['ahead_to_reached_s_min']} / "
+                       f"{h['ahead_to_reached_s_median']} |")
+    return "\n".join(out)
 
 
 def matcher_id() -> str:

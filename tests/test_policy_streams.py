@@ -110,7 +110,7 @@ def test_detour_off_then_back_within_bounds():
         (CueKind.LANDMARK_AHEAD, "Main door in about 15 metres."),
         (CueKind.PROGRESS, "A quarter of the way. About 75 metres to go."),
         (CueKind.LANDMARK_REACHED, "Reached main door."),
-        (CueKind.OFF_ROUTE, "Off route."),
+        (CueKind.OFF_ROUTE, "Off route. Last on route after main door."),
         (CueKind.BACK_ON_ROUTE, "Back on route."),
         (CueKind.LANDMARK_AHEAD, "Crossing in about 10 metres."),
         (CueKind.PROGRESS, "Half way. About 50 metres to go."),
@@ -153,17 +153,20 @@ def test_walking_faster_announces_earlier_in_frames_same_lead_in_time():
     assert kinds.index(CueKind.LANDMARK_AHEAD) < kinds.index(CueKind.LANDMARK_REACHED)
 
     def lead(cues, label):
-        q_ahead = next(q for q, k, t in cues if k is CueKind.LANDMARK_AHEAD and label in t)
-        q_reach = next(q for q, k, t in cues if k is CueKind.LANDMARK_REACHED and label in t)
+        # (at 2x the crossing comes within 8 s of the door: its "ahead" is said in the
+        # same utterance as "Reached main door.", not queued behind it)
+        q_ahead = next(q for q, k, t in cues if f"{label} in about" in t)
+        q_reach = next(q for q, k, t in cues
+                       if k is CueKind.LANDMARK_REACHED and t.startswith(f"Reached {label.lower()}"))
         return q_ahead, q_reach
 
-    sa, sr = lead(slow, "rossing")
-    fa, fr = lead(fast, "rossing")
+    sa, sr = lead(slow, "Crossing")
+    fa, fr = lead(fast, "Crossing")
     # Fast walker: route frames advance 2 per query frame, so the warning comes further
     # (in route frames) from the crossing, but about as many seconds before it.
     assert 2 * fa < 60 - 17 and abs((fr - fa) - (sr - sa)) * DT < 2.0
-    fast_ahead = next(t for _, k, t in fast if k is CueKind.LANDMARK_AHEAD and "rossing" in t)
-    assert fast_ahead == "Crossing in about 30 metres."
+    fast_ahead = next(t for _, k, t in fast if "Crossing in about" in t)
+    assert fast_ahead == "Reached main door. Crossing in about 30 metres."
 
 
 def test_arrived_once_and_only_when_confident():
@@ -318,7 +321,7 @@ def test_walking_off_the_end_after_arrival():
     stream += [on(q, N - 1) for q in range(N + 80, N + 90)]
     cues = run(CuePolicy(facts()), stream)
     after = [(k, t) for q, k, t in cues if q >= N]
-    assert after == [(CueKind.OFF_ROUTE, "Off route.")]
+    assert after == [(CueKind.OFF_ROUTE, "Off route. Last on route after crossing.")]
     assert [k for _, k, _ in cues].count(CueKind.ARRIVED) == 1
 
 
@@ -405,3 +408,65 @@ def test_where_am_i_while_the_route_reappears_is_uncertain():
     p2 = CuePolicy(facts())
     run(p2, stream[:56])
     assert p2.where_am_i(56 * DT)[0].text.startswith("Off route.")
+
+
+def test_wrong_route_is_said_again_with_growing_intervals():
+    """Never localized: "Route not found yet." at 10 frames, then after 30 s, 60 s, 120 s
+    (doubling), and once "This may be the wrong route." after 90 s (issue 12.4)."""
+    s = PolicySettings()
+    p = CuePolicy(facts(), s)
+    stream = [MatchResult(q, None, 0.0, -0.1, None, timestamp=q * 1.0) for q in range(400)]
+    cues = [(m.timestamp, c.text) for m in stream for c in p.update(m)]
+    assert cues == [(9.0, "Route not found yet."), (39.0, "Route not found yet."),
+                    (90.0, "Route not found yet. This may be the wrong route."),
+                    (210.0, "Route not found yet.")]
+
+
+def test_missed_landmarks_are_named_after_rejoining_past_them():
+    """A detour around the main door (frames 25..45 of the route not walked): back on
+    route, the walker hears that the door was missed (issue 12.4)."""
+    stream = [on(q, q) for q in range(20)]
+    stream += [off(q) for q in range(20, 40)]  # 9 s off the route
+    stream += [on(q, q + 6) for q in range(40, 60)]  # rejoins at route frame 46
+    cues = run(CuePolicy(facts()), stream)
+    texts = [t for _, _, t in cues]
+    assert "Off route. Last on route 5 seconds ago." not in texts
+    off_text = next(t for _, k, t in cues if k is CueKind.OFF_ROUTE)
+    assert off_text == "Off route."  # 2.2 s after the last match, no landmark passed yet
+    back = next(t for _, k, t in cues if k is CueKind.BACK_ON_ROUTE)
+    assert back == "Back on route. Missed: main door."
+    assert not any(t.startswith("Reached main door") for t in texts)
+
+
+def test_off_route_says_how_long_ago_and_after_what():
+    """Low-confidence answers for 10 s after the door, then rejections: "Off route."
+    (12.6 s after the last confident match) says when the walk was last on the route,
+    rounded to 5 s, and the last landmark passed."""
+    stream = [on(q, q) for q in range(35)]
+    stream += [on(q, q, conf=0.2) for q in range(35, 58)]  # neutral, 10 s
+    stream += [off(q) for q in range(58, 70)]
+    cues = run(CuePolicy(facts()), stream)
+    off_text = next(t for _, k, t in cues if k is CueKind.OFF_ROUTE)
+    assert off_text == "Off route. Last on route 15 seconds ago, after main door."
+
+
+def test_after_arrival_guidance_resumes_on_a_new_walk_of_the_route():
+    """After "Arrived." the walker goes off and walks the route again from the start:
+    back on route, they hear where they are and the landmarks again (issue 11.6)."""
+    stream = clean_walk() + [off(q) for q in range(N, N + 20)]
+    stream += [on(q, q - (N + 20)) for q in range(N + 20, N + 70)]
+    cues = run(CuePolicy(facts()), stream)
+    after = [(k, t) for q, k, t in cues if q >= N]
+    assert after[0] == (CueKind.OFF_ROUTE, "Off route. Last on route after crossing.")
+    assert (CueKind.BACK_ON_ROUTE, "Back on route.") in after
+    assert any(k is CueKind.INFO and t.startswith("Not at the end: about") for k, t in after)
+    assert (CueKind.LANDMARK_REACHED, "Reached main door.") in after
+
+
+def test_landmark_ahead_carries_a_deadline_before_it_is_reached():
+    p = CuePolicy(facts())
+    ahead = [c for m in clean_walk() for c in p.update(m) if c.kind is CueKind.LANDMARK_AHEAD]
+    reached_gap = PolicySettings().reached_gap_s
+    for c in ahead:
+        lm_frame = 30 if "door" in c.text else 60
+        assert c.deadline == pytest.approx(lm_frame * DT - reached_gap, abs=DT)

@@ -22,10 +22,13 @@ def spectrum(x: np.ndarray) -> np.ndarray:
 
 
 def test_every_cue_earcon_exists():
-    assert set(NAMES) == {"tick", "off_route", "back_on_route", "landmark", "arrived",
-                          "camera_lost"}
+    assert set(NAMES) == {"tick", "off_route", "back_on_route", "landmark", "landmark_reached",
+                          "arrived", "camera_lost"}
     from intoer_app.nav.policy import EARCONS
+    from intoer_app.speak.cue import CueKind
     assert set(EARCONS.values()) <= set(NAMES)
+    # "ahead" and "reached" must not sound the same (issue 12.3)
+    assert EARCONS[CueKind.LANDMARK_AHEAD] != EARCONS[CueKind.LANDMARK_REACHED]
 
 
 @pytest.mark.parametrize("name", NAMES)

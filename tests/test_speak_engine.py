@@ -189,3 +189,32 @@ def test_policy_detour_rendered_end_to_end(tmp_path):
         assert a.time_s + a.duration_s <= b.time_s + 1e-6
     audio, _ = read_wav(tmp_path / "cues.wav")
     assert len(audio) / SR == pytest.approx(heard[-1].time_s + heard[-1].duration_s, abs=1e-3)
+
+
+def test_ahead_that_cannot_be_heard_out_before_its_deadline_is_dropped(tmp_path):
+    """Speech budgeted by time (issue 12.3): "ahead" starts only if its real spoken length
+    fits before its deadline; "reached" supersedes an "ahead" still waiting."""
+    engine = AudioEngine(WavTimelineSink.in_dir(tmp_path), tts=TtsSettings(),
+                         virtual_clock=True).start()
+    engine.say(Cue(CueKind.STARTED, LONG, Priority.HIGH, time=0.0))  # about 6 s
+    # waits behind the long sentence (not stale yet when it ends, ~6 s), and cannot be
+    # heard out by 6.5 s
+    engine.say(Cue(CueKind.LANDMARK_AHEAD, "Main door in about 10 metres.", earcon="landmark",
+                   time=4.0, deadline=6.5))
+    # behind another long sentence, "ahead" waits, and "reached" supersedes it
+    engine.say(Cue(CueKind.WHERE_AM_I, LONG, Priority.HIGH, time=10.0))
+    engine.say(Cue(CueKind.LANDMARK_AHEAD, "Crossing ahead.", earcon="landmark",
+                   time=12.0, deadline=40.0))
+    engine.say(Cue(CueKind.LANDMARK_REACHED, "Reached main door.", Priority.HIGH,
+                   earcon="landmark_reached", time=14.0))
+    # plenty of time: played in full before its deadline
+    engine.say(Cue(CueKind.LANDMARK_AHEAD, "Bus stop in about 20 metres.", earcon="landmark",
+                   time=30.0, deadline=37.0))
+    by_text = {e.text: e for e in engine.close()}
+    assert (by_text["Main door in about 10 metres."].status,
+            by_text["Main door in about 10 metres."].reason) == ("dropped", "too late")
+    assert (by_text["Crossing ahead."].status, by_text["Crossing ahead."].reason) == (
+        "dropped", "superseded")
+    bus = by_text["Bus stop in about 20 metres."]
+    assert bus.status == "played" and bus.time_s + bus.duration_s <= 37.0
+    assert by_text["Reached main door."].status == "played"

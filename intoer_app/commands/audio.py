@@ -1,7 +1,8 @@
 """Where a command's cues go: the sound device, a WAV + timeline, or nowhere.
 
-Every cue is also printed as one line to stdout, so a sighted helper or a log sees what
-the user heard.
+Every cue is also printed as one line to stdout once the audio engine has decided what
+became of it (played, cut, or dropped and why), so a sighted helper or a log sees what
+the user heard, not what the policy merely issued.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ class _Printer:
     def __init__(self, engine, echo: bool) -> None:
         self.engine = engine
         self.echo = echo
+        if engine is not None and echo:
+            engine.on_entry = _print_entry
 
     @property
     def timeline(self) -> list:
@@ -37,10 +40,15 @@ class _Printer:
         return list(self.engine.timeline) if self.engine is not None else []
 
     def say(self, cue: Cue) -> None:
-        if self.echo:
+        if self.echo and self.engine is None:
             print(f"[{cue.time:8.2f}s] {cue.kind.value:16s} {cue.text}", file=sys.stdout, flush=True)
         if self.engine is not None:
             self.engine.say(cue)
+
+
+def _print_entry(e) -> None:
+    status = e.status if e.status == "played" else f"{e.status} ({e.reason})"
+    print(f"[{e.time_s:8.2f}s] {e.cue:16s} {status:9s} {e.text}", file=sys.stdout, flush=True)
 
 
 def audio_settings(table: dict, source: str = "settings") -> AudioSettings:

@@ -8,6 +8,7 @@ image folders such as those in ``../shared/datasets``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import shutil
@@ -18,6 +19,7 @@ from intoer_app.capture.replay import ImageFolderCamera
 from intoer_app.commands.common import (add_config_flag, add_match_flags, add_model_flag,
                                         match_params, policy_settings, settings_table)
 from intoer_app.embed.embedder import Embedder
+from intoer_app.evaluation.heard import heard_stats
 from intoer_app.errors import ConfigError
 from intoer_app.nav.assemble import build_pipeline
 from intoer_app.nav.walk import run_walk
@@ -49,8 +51,29 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     summary = run_demo(args)
-    print(json.dumps(summary, indent=2))
+    print(summary_table(summary))
     return 0
+
+
+def summary_table(summary: dict) -> str:
+    """A few lines a person reads at the end of the demo (the JSON is in summary.json)."""
+    h = summary["heard"]
+    lines = [f"demo: {summary['source']}: route {summary['route_frames']} frames, "
+             f"walk {summary['frames']} frames, {summary['matched']} given a position"]
+    if "precision" in summary:
+        lines.append(f"  precision {summary['precision']:.3f}  recall {summary['recall']:.3f}  "
+                     f"F1 {summary['f1']:.3f}  off-route frames caught "
+                     f"{summary['off_route_frames_caught']}/{summary['off_route_frames_true']}")
+    dropped = ", ".join(f"{n} {why}" for why, n in h["dropped"].items()) or "none"
+    lines.append(f"  heard: {h['utterances']} utterances ({h['utterances_per_min']}/min), "
+                 f"{h['heard_in_full']} of {h['cues']} cues in full, {h['cut']} cut, "
+                 f"dropped: {dropped}")
+    lines.append("  time     cue               status     text")
+    for r in summary["timeline"]:
+        lines.append(f"  {r['time_s']:>7.2f}  {r['cue']:<16}  {r['status']:<9}  {r['text']}")
+    o = summary["outputs"]
+    lines.append(f"  wrote {o['wav']}, {o['timeline']}, {Path(o['wav']).with_name('summary.json')}")
+    return "\n".join(lines)
 
 
 def _prepare_inputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None, Path | None, float, str]:
@@ -58,7 +81,7 @@ def _prepare_inputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None, 
     if args.db or args.query:
         if not (args.db and args.query):
             raise ConfigError("demo: --db and --query go together")
-        return args.db, args.query, args.gt, args.landmarks, args.fps or 2.0, "folders"
+        return args.db, args.query, args.gt, args.landmarks, args.fps or 2.0, f"folders {args.db.name}"
     from intoer_app.demo.synthetic import generate_walk
     walk = generate_walk(seed=args.seed)
     frames_dir = out / "frames"
@@ -84,17 +107,22 @@ def run_demo(args: argparse.Namespace) -> dict:
     for p in (route_path, Path(f"{route_path}-wal"), Path(f"{route_path}-shm")):
         p.unlink(missing_ok=True)
     landmarks = read_landmarks(lm_path) if lm_path else []
+    # The route's name is what "Navigation started. Route ..." says.
+    name = db_dir.name if args.db else "demo street"
     rec = record_route(frames(ImageFolderCamera(db_dir, fps=fps)), embedder, route_path,
-                       camera=f"folder:{db_dir}", landmarks=landmarks, name="demo route")
+                       camera=f"folder:{db_dir}", landmarks=landmarks, name=name)
     pipe = build_pipeline(route_path, matcher=args.matcher, params=match_params(args, table),
                           policy=policy_settings(args, table), embedder=embedder)
     with wav_audio(out, table) as audio:
         walk = run_walk(frames(ImageFolderCamera(q_dir, fps=fps)), pipe.core, say=audio.say)
     pred = walk.predicted_indices()
+    timeline = [dataclasses.asdict(e) for e in sorted(audio.timeline, key=lambda e: e.time_s)]
+    walk_s = walk.steps[-1].timestamp - walk.steps[0].timestamp if walk.steps else 0.0
     summary: dict = {
         "source": source, "route_frames": rec["frames"], "frames": len(pred),
         "matched": sum(p >= 0 for p in pred), "off_route_frames_detected": sum(p < 0 for p in pred),
         "cues": [{"time": round(c.time, 2), "kind": c.kind.value, "text": c.text} for c in walk.cues],
+        "timeline": timeline, "heard": heard_stats(timeline, walk_s),
         "off_route_announced": any(c.kind == CueKind.OFF_ROUTE for c in walk.cues),
         "outputs": {"wav": str(out / "cues.wav"), "timeline": str(out / "timeline.csv"),
                     "route": str(route_path)},

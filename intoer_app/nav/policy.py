@@ -32,7 +32,7 @@ EARCONS: dict[CueKind, str] = {
     CueKind.OFF_ROUTE: "off_route",
     CueKind.BACK_ON_ROUTE: "back_on_route",
     CueKind.LANDMARK_AHEAD: "landmark",
-    CueKind.LANDMARK_REACHED: "landmark",
+    CueKind.LANDMARK_REACHED: "landmark_reached",
     CueKind.ARRIVED: "arrived",
     CueKind.CAMERA_LOST: "camera_lost",
     CueKind.CAMERA_BACK: "back_on_route",
@@ -67,6 +67,12 @@ class PolicySettings:
     # frames without a position fix say "Route not found yet." once -- never "off route",
     # because the matcher may simply not have settled (or it is dark).
     not_found_notice_frames: int = 10
+    # ...and again while still not found, first after this many seconds, each interval
+    # twice the last (0 disables): silence for minutes reads as a dead device.
+    not_found_repeat_s: float = 30.0
+    # Never localized this long since the start: add "This may be the wrong route." (0
+    # disables; the wrong route file is the likeliest cause by then).
+    wrong_route_after_s: float = 90.0
     # A match counts as evidence only when the single-frame nearest neighbour lies within
     # this many route frames of it (0 disables): a sequence matcher that carries its path
     # along the route while the frames themselves point elsewhere (walking through a part
@@ -105,11 +111,19 @@ class PolicySettings:
     landmark_ahead_s: float = 8.0
     # ...or, when no pace is known (no timestamps, standing still), this many frames.
     landmark_ahead_frames: int = 8
+    # "Ahead" must have been heard out in full this many seconds before the landmark is
+    # reached at the current pace (the cue's deadline: the audio engine, which knows how
+    # long the words take, drops it rather than run it into "reached").
+    reached_gap_s: float = 1.0
     # Within this many route frames of a landmark counts as reached (0: at or past it;
     # 1 was early by one frame on Nordland's +-1 tolerance, docs/guidance.md).
     landmark_reached_frames: int = 0
     # "Arrived" once the position is within this many frames of the last route frame.
     arrive_frames: int = 2
+    # After "Arrived", a new position fix (or relocalization) at least this many route
+    # frames before the end means the arrival was mistaken or the walk goes round again:
+    # guidance resumes from there, and the walker is told.
+    rearm_frames: int = 10
     # Repeat "still off route" this often while off route (0 disables; not in quiet).
     off_route_reminder_s: float = 30.0
     # Detailed only: a soft tick this often while confidently on route (0 disables).
@@ -129,13 +143,17 @@ class PolicySettings:
             if getattr(self, name) < 1:
                 raise ConfigError(f"policy: {name} must be >= 1")
         for name in ("not_found_notice_frames", "max_step_back", "landmark_ahead_frames",
-                     "landmark_reached_frames", "arrive_frames"):
+                     "landmark_reached_frames", "arrive_frames", "rearm_frames"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"policy: {name} must be >= 0")
         if self.max_step_forward < 1:
             raise ConfigError("policy: max_step_forward must be >= 1")
         if not self.tight_residual_frames > 0:
             raise ConfigError("policy: tight_residual_frames must be > 0")
+        for name in ("not_found_repeat_s", "wrong_route_after_s", "reached_gap_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigError(f"policy: {name} must be a finite number >= 0, not {v}")
 
 
 @dataclass(frozen=True)
@@ -264,6 +282,12 @@ class _Memory:
     state: _State = _State.UNKNOWN
     searching: int = 0  # frames without a fix while UNKNOWN
     notice_said: bool = False  # "Route not found yet." said since the last fix
+    search_start_t: float | None = None  # first frame of this search (start, camera back)
+    next_notice_t: float | None = None  # when "not found yet" is due again
+    notice_interval_s: float = 0.0
+    ever_fixed: bool = False  # any position fix on this walk
+    wrong_route_said: bool = False
+    rearmed: bool = False  # a fix well before the end after "Arrived" (see rearm_frames)
     against: int = 0  # evidence against the track while ON (see off_route_frames)
     misses: int = 0  # rejected frames since the last run member while searching
     good_run: list[_Obs] = field(default_factory=list)
@@ -279,7 +303,6 @@ class _Memory:
     last_tick_t: float | None = None
     last_cue: Cue | None = None
     arrived: bool = False
-    done: bool = False  # arrived and then walked off the end: nothing more to say
     frame: int = -1
     times: deque = field(default_factory=lambda: deque(maxlen=32))  # (query_index, t)
 
@@ -331,8 +354,6 @@ class CuePolicy:
     def update(self, m: MatchResult) -> list[Cue]:
         mem, s = self._m, self.settings
         mem.frame = m.query_index
-        if mem.done:
-            return []
         t = float(m.timestamp)
         obs = None if m.route_index is None else \
             _Obs(m.query_index, int(m.route_index), t, float(m.confidence),
@@ -345,11 +366,16 @@ class CuePolicy:
             cues = self._update_on(obs, t)
         else:
             cues = self._update_searching(obs, t, m)
+        if mem.rearmed:
+            mem.rearmed = False
+            pct = int(round(100.0 * mem.pos / (self.route.n_frames - 1)))
+            cues.append(self._cue(CueKind.INFO, f"Not at the end: about {pct} percent along.",
+                                  Priority.HIGH, t))
         if mem.arrived:
-            # Past the end: only leaving the route is still news (once).
-            cues = [c for c in cues if c.kind in (CueKind.ARRIVED, CueKind.OFF_ROUTE)]
-            if any(c.kind is CueKind.OFF_ROUTE for c in cues):
-                mem.done = True
+            # Past the end: leaving the route and coming back are still news; position
+            # cues resume only on a fix well before the end (rearm_frames).
+            cues = [c for c in cues if c.kind in (CueKind.ARRIVED, CueKind.OFF_ROUTE,
+                                                   CueKind.BACK_ON_ROUTE)]
         return self._emit(cues)
 
     def where_am_i(self, t: float) -> list[Cue]:
@@ -382,6 +408,7 @@ class CuePolicy:
         """The camera stopped delivering frames: urgent, and forget the position."""
         mem = self._m
         mem.state, mem.searching, mem.notice_said = _State.UNKNOWN, 0, False
+        mem.search_start_t = mem.next_notice_t = None
         mem.against, mem.misses, mem.good_run, mem.tight = 0, 0, [], False
         mem.window.clear()
         return self._emit([Cue(CueKind.CAMERA_LOST, "Camera lost.", Priority.URGENT,
@@ -401,10 +428,7 @@ class CuePolicy:
         mem, s = self._m, self.settings
         cues: list[Cue] = []
         if mem.state is _State.UNKNOWN:
-            mem.searching += 1
-            if mem.searching >= s.not_found_notice_frames and not mem.notice_said:
-                mem.notice_said = True
-                cues.append(self._cue(CueKind.INFO, "Route not found yet.", Priority.NORMAL, t))
+            cues.extend(self._not_found_notices(t))
         confident = self._confident(obs)
         if not confident:
             consistent = obs is not None and mem.good_run and \
@@ -414,6 +438,7 @@ class CuePolicy:
                 if mem.misses >= 2:
                     mem.good_run = []
             if obs is None and mem.state is _State.OFF and self._talks() and not mem.good_run \
+                    and not mem.arrived \
                     and s.off_route_reminder_s > 0 and mem.last_off_cue_t is not None \
                     and t - mem.last_off_cue_t >= s.off_route_reminder_s:
                 mem.last_off_cue_t = t
@@ -429,10 +454,12 @@ class CuePolicy:
                 not self._run_is_tight(mem.good_run, moving=mem.state is _State.OFF):
             return cues
         # Position fix: trust the run.
-        was, told = mem.state, mem.notice_said
+        was, told, passed = mem.state, mem.notice_said, set(mem.passed)
         self._fix_position(mem.good_run[-max(s.position_window, s.back_on_frames):])
         if was is _State.OFF:
-            cues.append(self._cue(CueKind.BACK_ON_ROUTE, "Back on route.", Priority.HIGH, t))
+            missed = [self.route.landmarks[i].label for i in sorted(mem.passed - passed)]
+            cues.append(self._cue(CueKind.BACK_ON_ROUTE, "Back on route." + _missed_words(missed),
+                                  Priority.HIGH, t))
         elif told:
             # The user heard "not found yet": tell them it now is.
             cues.append(self._cue(CueKind.BACK_ON_ROUTE, "On route.", Priority.HIGH, t))
@@ -479,7 +506,7 @@ class CuePolicy:
                 mem.state, mem.good_run, mem.misses, mem.tight = _State.OFF, [], 0, False
                 mem.window.clear()
                 mem.last_off_cue_t = t
-                return [self._cue(CueKind.OFF_ROUTE, "Off route.", Priority.URGENT, t)]
+                return [self._cue(CueKind.OFF_ROUTE, self._off_route_words(t), Priority.URGENT, t)]
             return []
         mem.against = max(0, mem.against - 2)
         mem.good_run = []
@@ -502,10 +529,19 @@ class CuePolicy:
         mem, s = self._m, self.settings
         mem.state, mem.against, mem.misses, mem.good_run = _State.ON, 0, 0, []
         mem.searching, mem.notice_said = 0, False
+        mem.search_start_t = mem.next_notice_t = None
+        mem.ever_fixed = True
         mem.window = deque(run, maxlen=64)
         mem.last_accepted = run[-1]
         mem.pos, resid = self._estimate()
         mem.tight = resid <= s.tight_residual_frames
+        if mem.arrived and mem.pos < self.route.n_frames - 1 - s.arrive_frames - s.rearm_frames:
+            # A mistaken arrival, or round again: guide from here (landmarks ahead anew).
+            mem.arrived, mem.rearmed = False, True
+            ahead = {i for i, lm in enumerate(self.route.landmarks) if lm.frame_index > mem.pos}
+            mem.passed -= ahead
+            mem.ahead_said -= ahead
+            mem.progress_said = 0.0
         # Landmarks clearly behind the new position were passed while we were not
         # tracking; announcing them now would be old (and maybe wrong) news.
         for i, lm in enumerate(self.route.landmarks):
@@ -589,13 +625,26 @@ class CuePolicy:
                     text = f"{label} ahead."
                 else:
                     text = f"{label} in about {_round_m(d)} metres."
-                cues.append(self._cue(CueKind.LANDMARK_AHEAD, text, Priority.NORMAL, t))
+                secs = self._seconds_to(nxt, pos)
+                if reached:
+                    # Two landmarks close together: one utterance, said at once, rather
+                    # than an "ahead" queued behind "reached" that comes too late.
+                    cues[-1] = replace(cues[-1], text=f"{cues[-1].text} {text}")
+                else:
+                    cues.append(replace(
+                        self._cue(CueKind.LANDMARK_AHEAD, text, Priority.NORMAL, t),
+                        deadline=None if secs is None else t + max(0.0, secs - s.reached_gap_s)))
         milestone = self._milestone(pos)
         if milestone > mem.progress_said:
             mem.progress_said = milestone
             if self._talks() and not cues and not quiet_progress:
-                cues.append(self._cue(CueKind.PROGRESS, self._progress_words(milestone, pos),
-                                      Priority.LOW, t))
+                # Not worth saying if it would run into the next landmark's cue.
+                nxt = next((i for i, _ in enumerate(r.landmarks) if i not in mem.passed), None)
+                secs = None if nxt is None else self._seconds_to(nxt, pos)
+                cues.append(replace(
+                    self._cue(CueKind.PROGRESS, self._progress_words(milestone, pos),
+                              Priority.LOW, t),
+                    deadline=None if secs is None else t + max(0.0, secs - s.reached_gap_s)))
         if self.verbosity is Verbosity.DETAILED and s.tick_every_s > 0:
             if cues:
                 mem.last_tick_t = t
@@ -605,15 +654,58 @@ class CuePolicy:
         return cues
 
     def _is_ahead_soon(self, i: int, pos: int) -> bool:
-        s, lm = self.settings, self.route.landmarks[i]
-        frames_left = lm.frame_index - pos
+        secs = self._seconds_to(i, pos)
+        if secs is not None:
+            return secs <= self.settings.landmark_ahead_s
+        return self.route.landmarks[i].frame_index - pos <= self.settings.landmark_ahead_frames
+
+    def _seconds_to(self, i: int, pos: int) -> float | None:
+        """Seconds until landmark ``i`` at the walker's pace (the recorded pace while
+        their own is not known yet); None when neither is known or they stand still."""
+        lm = self.route.landmarks[i]
         fps = self._pace_fps()
         if fps is not None and fps > 0.05:
-            return frames_left / fps <= s.landmark_ahead_s
+            return (lm.frame_index - pos) / fps
         ts = self.route.timestamps
-        if fps is None and ts is not None:  # no own pace yet: assume the recorded pace
-            return ts[lm.frame_index] - ts[pos] <= s.landmark_ahead_s
-        return frames_left <= s.landmark_ahead_frames
+        if fps is None and ts is not None:
+            return float(ts[lm.frame_index] - ts[pos])
+        return None
+
+    def _not_found_notices(self, t: float) -> list[Cue]:
+        """Never localized yet (start, camera back): "Route not found yet." after
+        ``not_found_notice_frames``, then again at doubling intervals, once with "This
+        may be the wrong route." after ``wrong_route_after_s`` without any fix."""
+        mem, s = self._m, self.settings
+        mem.searching += 1
+        if mem.search_start_t is None:
+            mem.search_start_t = t
+        due = (not mem.notice_said and mem.searching >= s.not_found_notice_frames) or \
+            (mem.next_notice_t is not None and t >= mem.next_notice_t)
+        wrong = (not mem.ever_fixed and not mem.wrong_route_said and s.wrong_route_after_s > 0
+                 and t - mem.search_start_t >= s.wrong_route_after_s)
+        if not (due or wrong):
+            return []
+        first = not mem.notice_said
+        mem.notice_said = True
+        mem.notice_interval_s = s.not_found_repeat_s if first else 2 * mem.notice_interval_s
+        mem.next_notice_t = t + mem.notice_interval_s if s.not_found_repeat_s > 0 else None
+        text = "Route not found yet."
+        if wrong:
+            mem.wrong_route_said = True
+            text += " This may be the wrong route."
+        return [self._cue(CueKind.INFO, text, Priority.NORMAL, t)]
+
+    def _off_route_words(self, t: float) -> str:
+        """"Off route." and what the device still knows: how long ago the walk was last
+        on the route, and the last landmark passed."""
+        mem = self._m
+        parts = []
+        if mem.last_accepted is not None and t - mem.last_accepted.t >= 5.0:
+            parts.append(f"{_round_s(t - mem.last_accepted.t)} ago")
+        last = self._last_passed_label()
+        if last:
+            parts.append(f"after {last}")
+        return "Off route." + (f" Last on route {', '.join(parts)}." if parts else "")
 
     def _pace_fps(self) -> float | None:
         """Route frames per second over the last ``pace_window_s`` (Theil-Sen slope)."""
@@ -743,6 +835,23 @@ def _theil_sen(ts: np.ndarray, ys: np.ndarray) -> float | None:
     dt = ts[j] - ts[i]
     keep = dt >= 0.5
     return float(np.median((ys[j] - ys[i])[keep] / dt[keep]))
+
+
+def _missed_words(labels: list[str]) -> str:
+    """" Missed: crossing." for landmarks passed while off the route (at most two named)."""
+    if not labels:
+        return ""
+    named = " and ".join(labels[:2])
+    more = len(labels) - 2
+    return f" Missed: {named}" + (f" and {more} more." if more > 0 else ".")
+
+
+def _round_s(secs: float) -> str:
+    """"20 seconds", "2 minutes": what a listener can take in at once."""
+    if secs < 60:
+        return f"{max(5, int(5 * round(secs / 5)))} seconds"
+    minutes = int(round(secs / 60))
+    return f"{minutes} minute{'s' if minutes != 1 else ''}"
 
 
 def _round_m(d: float) -> int:

@@ -35,7 +35,11 @@ class Cue:
     """``text`` is spoken; ``earcon`` names a short generated sound played before it.
 
     ``time`` is the stream time (seconds) at which the policy issued the cue, so a
-    queue can drop cues that have become stale before they were spoken.
+    queue can drop cues that have become stale before they were spoken. ``deadline``
+    (same clock, optional) is when the cue must have been heard out in full: "door
+    ahead" is useless once the walker is at the door, so the audio engine drops a cue
+    it cannot finish by then (it knows the real length of the words) instead of
+    starting it late or having it cut by "reached".
     """
 
     kind: CueKind
@@ -44,3 +48,4 @@ class Cue:
     earcon: str | None = None
     time: float = 0.0
     frame: int = -1
+    deadline: float | None = None

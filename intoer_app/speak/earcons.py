@@ -25,8 +25,12 @@ _DESIGNS: dict[str, list[tuple[float, float, float, tuple[float, ...], float]]] 
     # Rising fifth, pure: all good again.
     "back_on_route": [(0.0, 0.12, 587.3, (1.0, 0.2), 3.0),
                       (0.15, 0.18, 880.0, (1.0, 0.2), 3.0)],
-    # Bell-like single strike: a landmark.
+    # Bell-like single strike: a landmark is coming.
     "landmark": [(0.0, 0.30, 987.8, (1.0, 0.5, 0.0, 0.25), 9.0)],
+    # A bell struck twice, rising a fourth (E6, A6), above the "ahead" bell: the
+    # landmark is here -- told apart from "ahead" even when the words are cut.
+    "landmark_reached": [(0.0, 0.16, 1318.5, (1.0, 0.5, 0.0, 0.25), 9.0),
+                         (0.18, 0.26, 1760.0, (1.0, 0.5, 0.0, 0.25), 9.0)],
     # Rising major arpeggio: the end of the route.
     "arrived": [(0.0, 0.11, 523.3, (1.0, 0.3), 4.0), (0.13, 0.11, 659.3, (1.0, 0.3), 4.0),
                 (0.26, 0.24, 784.0, (1.0, 0.3), 4.0)],

@@ -8,7 +8,10 @@ engine's own thread decides what is heard:
 * otherwise cues wait, highest priority first, oldest first within a priority;
 * waiting cues that became old news are dropped, not spoken late: older than
   ``max_age_s`` (``urgent_max_age_s`` for URGENT), or superseded by a newer cue of the
-  same kind (or of the same pair: off/back on route, camera lost/back);
+  same kind (or of the same pair: off/back on route, camera lost/back; "reached"
+  supersedes a waiting "ahead");
+* a cue with a ``deadline`` starts only if it can be heard out in full by then
+  (dropped "too late" otherwise), so "door ahead" never runs into "reached door";
 * if speech fails the earcon still plays.
 
 Two clocks. Real time (live walks): ages and start times come from ``time.monotonic``,
@@ -80,8 +83,9 @@ class AudioEngine:
 
     def __init__(self, sink: Sink, settings: AudioSettings | None = None,
                  tts: TtsSettings | SpeechWorker | None | str = "settings",
-                 virtual_clock: bool = False) -> None:
+                 virtual_clock: bool = False, on_entry=None) -> None:
         self.sink = sink
+        self.on_entry = on_entry  # called (engine thread) with each final TimelineEntry
         self.settings = settings or AudioSettings()
         if tts == "settings":
             tts = self.settings.tts_settings() if self.settings.speech else None
@@ -206,8 +210,10 @@ class AudioEngine:
         item = _Item(cue, now, self._seq)
         group = _GROUPS.get(cue.kind, cue.kind.value)
         if cue.kind not in _NEVER_SUPERSEDED:
+            groups = {group, "landmark_ahead"} if cue.kind is CueKind.LANDMARK_REACHED \
+                else {group}
             for old in [q for q in self._queue if q.cue.kind not in _NEVER_SUPERSEDED
-                        and _GROUPS.get(q.cue.kind, q.cue.kind.value) == group]:
+                        and _GROUPS.get(q.cue.kind, q.cue.kind.value) in groups]:
                 self._queue.remove(old)
                 self._log(old, now, 0.0, "dropped", "superseded")
         self._queue.append(item)
@@ -237,9 +243,14 @@ class AudioEngine:
             if not len(samples):
                 self._log(item, now, 0.0, "dropped", "nothing to play", speech)
                 continue
+            duration = len(samples) / self.settings.sample_rate
+            if item.cue.deadline is not None and \
+                    now + duration > item.arrived + (item.cue.deadline - item.cue.time):
+                # (the deadline is on the cue's clock: measured from when it arrived)
+                self._log(item, now, 0.0, "dropped", "too late", speech)
+                continue
             self.sink.play(samples, now)
-            self._playing = _Playing(item, now, len(samples) / self.settings.sample_rate, speech,
-                                     self.settings.pause_s)
+            self._playing = _Playing(item, now, duration, speech, self.settings.pause_s)
             return
 
     def _finish_playing(self) -> None:
@@ -291,6 +302,8 @@ class AudioEngine:
                           speech=speech)
         self.timeline.append(e)
         self.sink.record(e)
+        if self.on_entry is not None:
+            self.on_entry(e)
         if status != "played":
             log.debug("cue %s %s (%s)", item.cue.kind.value, status, reason)
 
