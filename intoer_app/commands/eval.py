@@ -61,7 +61,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="OUT",
                    help="write all metrics, parameters and per-query answers")
     p.add_argument("--plots", type=Path, default=None, metavar="DIR", help="write pr_curve.png and similarity.png")
-    p.add_argument("--model-dir", type=Path, default=None, help="model folder (default: $INTOER_MODEL_DIR or models/)")
+    p.add_argument("--model-dir", type=Path, default=None, help="model folder (default: $INTOER_MODEL_DIR or the shipped model)")
     p.add_argument("--cache-dir", type=Path, default=None,
                    help="descriptor cache (default: $INTOER_CACHE_DIR or ~/.cache/intoer/descriptors)")
     p.add_argument("--no-cache", action="store_true", help="always re-embed")
@@ -157,8 +157,10 @@ def _product(db: Path, query: Path, kind: str, params, drop, n_db: int, model_di
     params = params if params is not None else FlowParams()
     emb = CachedEmbedder(Embedder(model_dir), store=(cache or cache_dir()) if use_cache else None)
     keep_db = [i for i in range(n_db) if drop is None or not drop[0] <= i < drop[1]]
-    ans = product_walk(FolderFrames(Path(db), keep_db), FolderFrames(Path(query)), emb,
-                       matcher=kind, params=params, name=f"eval {Path(db).name}", keep_descriptors=keep)
+    route, walk = FolderFrames(Path(db), keep_db), FolderFrames(Path(query))
+    ans = product_walk(*_with_progress(route, walk, kind), emb, matcher=kind, params=params,
+                       name=f"eval {Path(db).name}", camera=f"folder:{route.folder}",
+                       keep_descriptors=keep)
     run = RunResult(ans.pred, ans.best, ans.conf, ans.route_seq, ans.ms_per_frame, kind, params_dict(params))
     sim = None
     if keep:  # queries x db in the original numbering; cut and refused frames stay 0
@@ -167,6 +169,19 @@ def _product(db: Path, query: Path, kind: str, params, drop, n_db: int, model_di
             sim[np.ix_(~ans.skipped, ans.route_seq)] = similarity_matrix(ans.route_desc, ans.walk_desc)
     info = {"model": emb.manifest.get("name", ""), "model_manifest_sha256": emb.manifest_sha256}
     return run, {"cached": emb.computed == 0, "sim": sim, "n_skipped_query": int(ans.skipped.sum()), **info}
+
+
+def _with_progress(route, walk, kind: str):
+    """The two folders' frames as ``product_walk`` pulls them, each with a bar on stderr:
+    recording the route (embedding) and navigating the walk (embedding + matching, the
+    part that runs for minutes on Nordland). Only counts: the frames are the same."""
+    from intoer_app.capture.replay import list_images
+    from intoer_app.evaluation.progress import counted
+
+    n_walk = len(list_images(walk.folder))
+    after = f"match offline: one graph over the {n_walk} walk frames" if kind == "offline" else None
+    return (counted(route, f"record {route.folder.name}", len(route.indices)),
+            counted(walk, f"navigate {walk.folder.name} ({kind})", n_walk, after=after))
 
 
 def _seqslam(db: Path, query: Path, params, drop, cache, use_cache: bool, keep: bool):

@@ -1,6 +1,8 @@
 """``intoer model build|info``: reproduce the shipped model folder, or show and verify one.
 
-``build`` needs the build extra (torch); ``info`` needs only the runtime.
+``build`` needs the build extra (torch); ``info`` needs only the runtime. ``build`` never
+writes the shipped model unless it is named as ``--out``: a rebuild goes to a new folder
+first, so it can be compared (``intoer model info --model-dir``) before it replaces anything.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ import shlex
 from pathlib import Path
 
 from intoer_app.errors import ConfigError, ModelError
+
+DEFAULT_BUILD_DIR = Path("model-build")
 
 
 def _blocks(text: str) -> tuple[int, ...]:
@@ -40,7 +44,9 @@ def register(subparsers) -> None:
     sub = p.add_subparsers(dest="model_command", required=True)
 
     b = sub.add_parser("build", help="export, quantize and code the ConvNet slice (needs pip install '.[build]')")
-    b.add_argument("--out", type=Path, default=None, help="output folder (default: the repo's models/)")
+    b.add_argument("--out", type=Path, default=DEFAULT_BUILD_DIR,
+                   help=f"output folder (default: ./{DEFAULT_BUILD_DIR}/; the shipped model is replaced only "
+                        "when its folder, models/, is named here)")
     b.add_argument("--blocks", type=_blocks, default=(7, 10), help="EfficientNet-Lite0 blocks to concatenate (default 7,10)")
     b.add_argument("--input-size", type=_size, default=(224, 224), help="network input N or HxW (default 224)")
     b.add_argument("--calib", type=Path, action="append", default=None, metavar="DIR",
@@ -54,14 +60,14 @@ def register(subparsers) -> None:
     b.set_defaults(func=run_build)
 
     i = sub.add_parser("info", help="print the model manifest summary and verify its checksums")
-    i.add_argument("--model-dir", type=Path, default=None, help="model folder (default: $INTOER_MODEL_DIR or the repo's models/)")
+    i.add_argument("--model-dir", type=Path, default=None, help="model folder (default: $INTOER_MODEL_DIR or the shipped model)")
     i.set_defaults(func=run_info)
 
 
 def _command_line(args: argparse.Namespace) -> str:
+    """The command stored in the manifest. ``--out`` is left out: where a model is written
+    is not part of it, and a rebuild into a new folder must give the same manifest."""
     parts = ["intoer", "model", "build"]
-    if args.out is not None:
-        parts += ["--out", str(args.out)]
     if args.googlenet is not None:
         parts += ["--googlenet", str(args.googlenet)]
     else:
@@ -88,9 +94,8 @@ def run_build(args: argparse.Namespace) -> int:
         raise ModelError("model build needs torch (build extra): pip install '.[build]'") from None
     from intoer_app.embed import build
 
-    out = args.out if args.out is not None else build.DEFAULT_MODEL_DIR
     manifest = build.build_model(
-        out_dir=out, blocks=args.blocks, input_size=args.input_size, calib_dirs=args.calib,
+        out_dir=args.out, blocks=args.blocks, input_size=args.input_size, calib_dirs=args.calib,
         calib_limit=args.calib_limit, googlenet=args.googlenet, new_selection=args.new_selection,
         code_kind=args.code, seed=args.seed, command=_command_line(args),
     )
@@ -99,7 +104,7 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def run_info(args: argparse.Namespace) -> int:
-    from intoer_app.embed.embedder import default_model_dir
+    from intoer_app.embed.manifest import default_model_dir
 
     return _print_info(args.model_dir if args.model_dir is not None else default_model_dir())
 

@@ -31,7 +31,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from intoer_app.embed import code as codes
-from intoer_app.embed.manifest import FORMAT, MANIFEST_NAME, manifest_bytes, sha256_bytes, sha256_file
+from intoer_app.embed.manifest import FORMAT, MANIFEST_NAME, manifest_bytes, sha256_bytes, sha256_file, shipped_model_dir
 from intoer_app.embed.preprocess import IMAGENET_MEAN, IMAGENET_STD, RESIZE_RULE, input_size_hw, to_input
 from intoer_app.embed.quality import frame_problem
 from intoer_app.errors import ModelError
@@ -45,7 +45,7 @@ except ImportError:  # pragma: no cover - exercised only without the build extra
     raise ModelError("model build needs torch and onnx: pip install '.[build]'") from None
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_MODEL_DIR = REPO_ROOT / "models"
+SHIPPED_MODEL_DIR = shipped_model_dir()  # read for its selection, written only when named as --out
 LITE0_WEIGHTS_SHA256 = "579344248a93e23026e6b78f1f6faf0bc1d282386f6c881cdbaacd49cabf77db"
 LITE0_BLOCKS = 16
 DEFAULT_BLOCKS = (7, 10)
@@ -443,7 +443,7 @@ def model_name(cut: dict) -> str:
 
 
 def build_model(
-    out_dir: Path | str = DEFAULT_MODEL_DIR,
+    out_dir: Path | str,
     blocks: Sequence[int] = DEFAULT_BLOCKS,
     input_size: int | tuple[int, int] = 224,
     calib_dirs: Sequence[Path | str] | None = None,
@@ -501,7 +501,7 @@ def build_model(
         quant = quantize_int8(fp32, onnx_path, calib, size_hw, activations)
     log(f"quantized -> {onnx_path}")
 
-    found = None if new_selection else _existing_selection(cut, count, [out_dir / MANIFEST_NAME, DEFAULT_MODEL_DIR / MANIFEST_NAME])
+    found = None if new_selection else _existing_selection(cut, count, [out_dir / MANIFEST_NAME, SHIPPED_MODEL_DIR / MANIFEST_NAME])
     if found is not None:
         indices, seed, src = found
         log(f"selection: reused {count} indices from {src}")

@@ -1,31 +1,24 @@
 """Runtime embedder: frame -> uint8 descriptor code (onnxruntime + numpy + cv2 only).
 
-The model folder (default: the repo's ``models/``, or $INTOER_MODEL_DIR) is verified
+The model folder (default: the shipped ``intoer_app/models``, or $INTOER_MODEL_DIR) is verified
 against its manifest on load; the manifest's sha256 identifies the model to route files.
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
 from intoer_app.embed import code as codes
-from intoer_app.embed.manifest import ModelBundle, load_manifest
+from intoer_app.embed.manifest import ModelBundle, default_model_dir, load_manifest, shipped_model_dir
 from intoer_app.embed.preprocess import to_input
 from intoer_app.embed.quality import FrameError, frame_problem
 from intoer_app.errors import ModelError
 
-PACKAGE_MODEL_DIR = Path(__file__).resolve().parents[2] / "models"
+PACKAGE_MODEL_DIR = shipped_model_dir()
 BATCH = 16
-
-
-def default_model_dir() -> Path:
-    """$INTOER_MODEL_DIR when set, else the repository's ``models/`` folder."""
-    env = os.environ.get("INTOER_MODEL_DIR")
-    return Path(env) if env else PACKAGE_MODEL_DIR
 
 
 class Embedder:

@@ -1,4 +1,4 @@
-"""Load and verify a model folder's ``manifest.json`` (no onnxruntime, no torch).
+"""Find and verify a model folder's ``manifest.json`` (no onnxruntime, no torch).
 
 The manifest is the model's identity: it pins the ONNX file and the code parameters by
 sha256 and stores the fixed selection of output values. ``manifest_sha256`` (the hash of
@@ -9,7 +9,9 @@ model is refused by another - descriptors from different selections or codes do 
 from __future__ import annotations
 
 import hashlib
+import importlib.resources
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +22,21 @@ from intoer_app.errors import ModelError
 
 MANIFEST_NAME = "manifest.json"
 FORMAT = "intoer-model/1"
+MODEL_DIR_ENV = "INTOER_MODEL_DIR"
+
+
+def shipped_model_dir() -> Path:
+    """The model shipped as package data (``intoer_app/models``; the checkout's top-level
+    ``models/`` links to it), so a wheel install, an editable install and ``PYTHONPATH=.``
+    all find the same files. Wheels install unzipped, so this is a real folder that
+    onnxruntime can open."""
+    return Path(str(importlib.resources.files("intoer_app") / "models"))
+
+
+def default_model_dir() -> Path:
+    """``$INTOER_MODEL_DIR`` when set (another model, e.g. on the board), else the shipped one."""
+    env = os.environ.get(MODEL_DIR_ENV)
+    return Path(env) if env else shipped_model_dir()
 
 
 def sha256_bytes(data: bytes) -> str:
