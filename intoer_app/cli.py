@@ -17,8 +17,20 @@ from intoer_app.errors import IntoerError
 COMMAND_MODULES = ["record", "navigate", "route", "model", "demo", "eval", "replay", "devices", "config", "bench"]
 
 
+class Parser(argparse.ArgumentParser):
+    """Refuses unknown arguments in the (sub)command that was given them, so the error
+    shows that command's usage (``intoer navigate --rute x`` shows navigate's flags),
+    not the top level's list of commands. Subparsers inherit the class."""
+
+    def parse_known_args(self, args=None, namespace=None):
+        namespace, extras = super().parse_known_args(args, namespace)
+        if extras:
+            self.error(f"unrecognized arguments: {' '.join(extras)}")
+        return namespace, extras
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="intoer",
         description="Wearable route navigation for blind and low-vision pedestrians: record a "
                     "route once, then hear where you are along it on later walks.")

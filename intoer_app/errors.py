@@ -20,6 +20,15 @@ class ModelError(IntoerError):
 class CaptureError(IntoerError):
     """A camera or replay source cannot be opened or has no frames."""
 
+    spoken = "Camera not found. Check the cable."  # what the wearer hears when it stops a walk
+
+
+class CameraLibraryMissing(CaptureError):
+    """A live camera's library (depthai, pyrealsense2) is not installed: a software fault,
+    so the wearer must not be sent to check the cable."""
+
+    spoken = "Camera software is not installed. Ask a helper to install it."
+
 
 class ConfigError(IntoerError):
     """A settings file or flag value is invalid."""

@@ -37,4 +37,4 @@ def test_command_runs_on_this_machine(capsys):
     args = p.parse_args(["devices", "--json"])
     assert args.func(args) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"oak", "realsense", "video", "serial"}
+    assert set(out) == {"oak", "realsense", "video", "serial", "problems"}

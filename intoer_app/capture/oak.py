@@ -12,13 +12,17 @@ against a fake of the calls used here; on the device it is ``import depthai``.
 from __future__ import annotations
 
 import logging
+import os
 from datetime import timedelta
 from typing import Any
 
 from intoer_app.capture.frame import Frame
 from intoer_app.capture.reconnect import Backoff, LinkLost, LiveCamera
+from intoer_app.errors import CameraLibraryMissing
 
 log = logging.getLogger(__name__)
+
+INSTALL_HINT = "pip install 'intoer_app[oak]'"
 
 # Text of the RuntimeErrors depthai raises when the USB link dies mid-stream.
 LINK_ERROR_MARKERS = ("X_LINK", "XLINK", "Communication exception", "disconnected",
@@ -26,12 +30,22 @@ LINK_ERROR_MARKERS = ("X_LINK", "XLINK", "Communication exception", "disconnecte
                       "Couldn't write data", "Device was disconnected")
 
 
-def import_depthai() -> Any:
+def import_depthai(quiet: bool = False) -> Any:
+    """``import depthai``, or a one-line error saying how to install it.
+
+    ``quiet`` keeps depthai's own import-time log lines (e.g. "USB protocol not available
+    - If running in a container ...") off the console, for ``intoer devices``, which says
+    in its own words what it found; a camera being opened keeps them for the journal."""
+    quieted = quiet and "DEPTHAI_LEVEL" not in os.environ
+    if quieted:
+        os.environ["DEPTHAI_LEVEL"] = "error"  # read once, when the module loads
     try:
         import depthai  # noqa: PLC0415 - heavy native module, only for the live camera
-    except ImportError as exc:
-        from intoer_app.errors import CaptureError
-        raise CaptureError(f"oak: depthai is not installed ({exc}); pip install depthai") from None
+    except ImportError:
+        raise CameraLibraryMissing(f"oak: depthai is not installed; {INSTALL_HINT}") from None
+    finally:
+        if quieted:
+            del os.environ["DEPTHAI_LEVEL"]
     return depthai
 
 
@@ -113,10 +127,11 @@ class OakCamera(LiveCamera):
 
 
 def list_oak_devices(dai_module: Any = None) -> list[dict[str, str]]:
-    """Connected OAK devices as plain dicts (id, name, state); [] when depthai is absent."""
+    """Connected OAK devices as plain dicts (id, name, state); [] when depthai is absent
+    (``intoer devices`` asks ``library_installed`` first to tell the two apart)."""
     try:
-        dai = dai_module or import_depthai()
-    except Exception:  # noqa: BLE001
+        dai = dai_module or import_depthai(quiet=True)
+    except CameraLibraryMissing:
         return []
     found = []
     for info in dai.Device.getAllAvailableDevices():

@@ -13,8 +13,9 @@ import numpy as np
 
 from intoer_app.capture.frame import Frame
 from intoer_app.capture.reconnect import Backoff, LiveCamera
-from intoer_app.errors import CaptureError
+from intoer_app.errors import CameraLibraryMissing
 
+INSTALL_HINT = "pip install 'intoer_app[realsense]'"
 LINK_ERROR_MARKERS = ("didn't arrive", "no device connected", "disconnected", "device_lost",
                       "failed to set power state", "usb", "xioctl", "frame didn't arrive")
 
@@ -23,8 +24,7 @@ def import_pyrealsense2() -> Any:
     try:
         import pyrealsense2  # noqa: PLC0415 - optional extra
     except ImportError:
-        raise CaptureError("realsense: pyrealsense2 is not installed; "
-                           "pip install 'intoer_app[realsense]'") from None
+        raise CameraLibraryMissing(f"realsense: pyrealsense2 is not installed; {INSTALL_HINT}") from None
     return pyrealsense2
 
 
@@ -92,10 +92,11 @@ class RealSenseCamera(LiveCamera):
 
 
 def list_realsense_devices(rs_module: Any = None) -> list[dict[str, str]]:
-    """Connected RealSense devices (serial, name); [] when pyrealsense2 is absent."""
+    """Connected RealSense devices (serial, name); [] when pyrealsense2 is absent
+    (``intoer devices`` asks ``library_installed`` first to tell the two apart)."""
     try:
         rs = rs_module or import_pyrealsense2()
-    except CaptureError:
+    except CameraLibraryMissing:
         return []
     found = []
     for dev in rs.context().query_devices():

@@ -1,15 +1,19 @@
 """`intoer devices`: which cameras and serial ports this board can see.
 
 Works with nothing attached (every section says "none found"), so it is the first
-thing to run when the wearable does not start.
+thing to run when the wearable does not start. A camera library that is not installed
+is said as such, with the install command, and not as "none found": the cable is fine.
 """
 
 from __future__ import annotations
 
 import argparse
 import glob
+import importlib.util
 import json
 from pathlib import Path
+
+USB_BUS = Path("/dev/bus/usb")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -42,7 +46,29 @@ def serial_ports() -> list[dict[str, str]]:
              "spec": f"--gnss {p.device}"} for p in sorted(list_ports.comports(), key=lambda p: p.device)]
 
 
-def collect(dai_module=None, rs_module=None) -> dict[str, list[dict[str, str]]]:
+def library_installed(module: str) -> bool:
+    """Whether a camera library can be imported here, without importing it."""
+    return importlib.util.find_spec(module) is not None
+
+
+def problems(dai_module=None, rs_module=None, usb_bus: Path = USB_BUS) -> dict[str, str]:
+    """Per section, the line said instead of a bare "none found" when the section cannot
+    list anything: a missing library, or no USB bus at all (what depthai's own
+    "USB protocol not available" warning means)."""
+    from intoer_app.capture import oak, realsense
+
+    out = {}
+    if dai_module is None and not library_installed("depthai"):
+        out["oak"] = f"library not installed: {oak.INSTALL_HINT}"
+    elif dai_module is None and not usb_bus.is_dir():
+        out["oak"] = f"none found: no USB bus visible here ({usb_bus} is absent)"
+    if rs_module is None and not library_installed("pyrealsense2"):
+        out["realsense"] = f"library not installed: {realsense.INSTALL_HINT}"
+    return out
+
+
+def collect(dai_module=None, rs_module=None, usb_bus: Path = USB_BUS) -> dict:
+    """Devices per section, and ``problems`` (section -> why it may be empty)."""
     from intoer_app.capture.oak import list_oak_devices
     from intoer_app.capture.realsense import list_realsense_devices
 
@@ -58,18 +84,20 @@ def collect(dai_module=None, rs_module=None) -> dict[str, list[dict[str, str]]]:
         rs = [{"id": "", "name": f"error: {exc}"}]
     for d in rs:
         d["spec"] = f"realsense:{d['id']}" if d.get("id") else "realsense"
-    return {"oak": oak, "realsense": rs, "video": video_devices(), "serial": serial_ports()}
+    return {"oak": oak, "realsense": rs, "video": video_devices(), "serial": serial_ports(),
+            "problems": problems(dai_module, rs_module, usb_bus)}
 
 
-def render(found: dict[str, list[dict[str, str]]]) -> str:
+def render(found: dict) -> str:
     titles = {"oak": "OAK cameras (depthai)", "realsense": "RealSense cameras (pyrealsense2)",
               "video": "V4L2 video devices", "serial": "Serial ports (GNSS receiver, serial button)"}
     lines = []
     for key, title in titles.items():
         lines.append(f"{title}:")
         items = found.get(key, [])
+        problem = found.get("problems", {}).get(key)
         if not items:
-            lines.append("  none found")
+            lines.append(f"  {problem or 'none found'}")
         for d in items:
             label = d.get("device") or d.get("id") or ""
             desc = d.get("name") or d.get("description") or ""

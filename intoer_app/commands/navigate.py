@@ -52,10 +52,9 @@ def run(args: argparse.Namespace) -> int:
             try:
                 summary = run_live(args, table, camera, pipe, audio.say, kind="navigate",
                                    route_file=args.route, settings=settings)
-            except CaptureError:
+            except CaptureError as exc:
                 # The wearer cannot read the log: say why navigation did not start.
-                audio.say(Cue(CueKind.CAMERA_LOST, "Camera not found. Check the cable.",
-                              Priority.URGENT, earcon="camera_lost"))
+                audio.say(Cue(CueKind.CAMERA_LOST, exc.spoken, Priority.URGENT, earcon="camera_lost"))
                 raise
         print(json.dumps(summary))
         return 0
