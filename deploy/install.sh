@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Install intoer on a Raspberry Pi OS / Debian board (bookworm or newer: Python 3.11).
 #
-#   sudo deploy/install.sh [--src DIR] [--realsense] [--no-service]
+#   sudo deploy/install.sh [--src DIR] [--camera oak|realsense|webcam] [--no-service]
 #
-# Installs system packages, a venv at /opt/intoer/venv with the project, the OAK-D udev
-# rule, a system user "intoer", /etc/intoer/config.toml (kept if present) and the
-# systemd unit. Safe to run again to upgrade.
+# Installs system packages, a venv at /opt/intoer/venv with the project (model included)
+# and only the fitted camera's library (--camera, default oak; --realsense = --camera
+# realsense), the OAK-D udev rule, a system user "intoer", /etc/intoer/config.toml (kept
+# if present) and the systemd unit. Safe to run again to upgrade or change camera.
 set -euo pipefail
 
 SRC="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -13,18 +14,26 @@ PREFIX=/opt/intoer
 VENV="$PREFIX/venv"
 ETC=/etc/intoer
 STATE=/var/lib/intoer
-EXTRAS=""
+CAMERA=oak
 SERVICE=1
 
 while [ $# -gt 0 ]; do
     case "$1" in
         --src) SRC="$(cd "$2" && pwd)"; shift 2 ;;
-        --realsense) EXTRAS="[realsense]"; shift ;;
+        --camera) CAMERA="${2:-}"; shift $(( $# > 1 ? 2 : 1 )) ;;
+        --realsense) CAMERA=realsense; shift ;;
         --no-service) SERVICE=0; shift ;;
         -h|--help) sed -n '2,9p' "$0"; exit 0 ;;
         *) echo "install.sh: unknown option $1" >&2; exit 2 ;;
     esac
 done
+# The board installs what it runs: the fitted camera's library and no other.
+case "$CAMERA" in
+    oak) EXTRAS="[oak]" ;;
+    realsense) EXTRAS="[realsense]" ;;
+    webcam) EXTRAS="" ;;
+    *) echo "install.sh: --camera wants oak, realsense or webcam, got '$CAMERA'" >&2; exit 2 ;;
+esac
 
 if [ "$(id -u)" -ne 0 ]; then
     echo "install.sh: run as root (sudo $0)" >&2
@@ -65,10 +74,21 @@ mkdir -p "$PREFIX"
 [ -x "$VENV/bin/python" ] || python3 -m venv --system-site-packages "$VENV"
 "$VENV/bin/pip" install --upgrade pip
 "$VENV/bin/pip" install "$SRC$EXTRAS"
+# A camera library left from an earlier install for another camera (depthai was once
+# always installed) goes: it is the largest part of the venv.
+for sdk in depthai:oak pyrealsense2:realsense; do
+    [ "${sdk#*:}" = "$CAMERA" ] || "$VENV/bin/pip" uninstall -y -q "${sdk%%:*}" >/dev/null 2>&1 || true
+done
 rm -rf "$PREFIX/src"
 mkdir -p "$PREFIX/src"
 cp -r "$SRC/deploy" "$PREFIX/src/"
-[ -d "$SRC/models" ] && cp -r "$SRC/models" "$PREFIX/" || true
+# The model ships inside the package; an older install's copy of the same model goes
+# (a different model someone put there, with its INTOER_MODEL_DIR line, is kept).
+if [ -f "$PREFIX/models/manifest.json" ] \
+    && cmp -s "$PREFIX/models/manifest.json" "$SRC/intoer_app/models/manifest.json"; then
+    rm -rf "$PREFIX/models"
+    [ -f "$ETC/intoer.env" ] && sed -i "\|^INTOER_MODEL_DIR=$PREFIX/models\$|d" "$ETC/intoer.env"
+fi
 
 echo "== OAK-D udev rule"
 cat > /etc/udev/rules.d/80-movidius.rules <<'RULE'
@@ -87,11 +107,14 @@ fi
 if [ ! -f "$ETC/intoer.env" ]; then
     cat > "$ETC/intoer.env" <<ENV
 # Camera for the service (the route is $STATE/routes/current.sqlite, a symlink).
-INTOER_CAMERA=oak
+INTOER_CAMERA=$CAMERA
 # e.g. --gnss /dev/serial/by-id/usb-u-blox... --session-out $STATE/sessions/latest
 INTOER_EXTRA_ARGS=
-INTOER_MODEL_DIR=$PREFIX/models
+# INTOER_MODEL_DIR=DIR   another model folder than the one in the package
 ENV
+else
+    # the camera whose library was just installed is the one the service opens
+    sed -i "s|^INTOER_CAMERA=.*|INTOER_CAMERA=$CAMERA|" "$ETC/intoer.env"
 fi
 install -d -o intoer -g intoer -m 0750 "$STATE" "$STATE/routes" "$STATE/sessions"
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.metadata
+import json
 import os
 import shutil
 import site
@@ -128,3 +129,27 @@ def test_maps_folder_is_in_a_clone_and_says_what_goes_there():
     tracked = subprocess.run(["git", "ls-files", "maps"], cwd=REPO, capture_output=True, text=True)
     if tracked.returncode == 0:  # a git checkout (not an unpacked sdist)
         assert "maps/README.md" in tracked.stdout.split()
+
+
+def test_camera_libraries_are_extras_for_the_fitted_camera_only(installed, tmp_path):
+    """The board installs what it runs: depthai (~370 MB) and pyrealsense2 only with the
+    extra of the camera that is fitted; the core install (demo, replays, tests) has neither."""
+    py, _ = installed
+    code = ("import json, importlib.metadata as md; from packaging.requirements import Requirement as R; "
+            "print(json.dumps({(r := R(t)).name: str(r.marker or '') for t in md.requires('intoer_app')}))")
+    reqs = json.loads(subprocess.run([str(py), "-c", code], capture_output=True, text=True, cwd=tmp_path,
+                                     env=_clean_env(), check=True).stdout)
+    assert reqs["depthai"] == 'extra == "oak"'
+    assert reqs["pyrealsense2"] == 'extra == "realsense"'
+    assert reqs["onnxruntime"] == "" and reqs["ortools"] == ""
+
+
+def test_install_script_installs_the_extra_of_the_camera_it_is_given():
+    script = REPO / "deploy" / "install.sh"
+    text = script.read_text()
+    assert 'oak) EXTRAS="[oak]"' in text and 'realsense) EXTRAS="[realsense]"' in text
+    assert 'webcam) EXTRAS=""' in text and 'pip" install "$SRC$EXTRAS"' in text
+    assert 'INTOER_CAMERA=$CAMERA' in text
+    proc = subprocess.run(["bash", str(script), "--camera", "kinect"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "install.sh: --camera wants oak, realsense or webcam, got 'kinect'"
