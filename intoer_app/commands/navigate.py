@@ -56,10 +56,9 @@ def run(args: argparse.Namespace) -> int:
             try:
                 summary = run_live(args, table, camera, pipe, audio.say, kind="navigate",
                                    route_file=args.route, settings=settings, on_step=on_step)
-            except CaptureError:
+            except CaptureError as exc:
                 # The wearer cannot read the log: say why navigation did not start.
-                audio.say(Cue(CueKind.CAMERA_LOST, "Camera not found. Check the cable.",
-                              Priority.URGENT, earcon="camera_lost"))
+                audio.say(Cue(CueKind.CAMERA_LOST, exc.spoken, Priority.URGENT, earcon="camera_lost"))
                 raise
         if args.session_out:
             from intoer_app.capture.session import write_heard
