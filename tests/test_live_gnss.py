@@ -24,9 +24,11 @@ def nmea(body: str) -> str:
 
 
 GGA = nmea("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,")
-GGA2 = nmea("GNGGA,123520,4807.100,N,01131.200,E,2,11,0.7,545.4,M,46.9,M,,")
+# a few metres a second apart, as a walker moves (an impossible move is dropped: see
+# tests/test_faults_gnss.py)
+GGA2 = nmea("GNGGA,123520,4807.045,N,01131.010,E,2,11,0.7,545.4,M,46.9,M,,")
 GGA_NOFIX = nmea("GPGGA,123521,,,,,0,00,99.99,,,,,,")
-RMC_VALID = nmea("GPRMC,123522,A,4807.200,N,01131.300,E,022.4,084.4,230394,003.1,W")
+RMC_VALID = nmea("GPRMC,123522,A,4807.050,N,01131.020,E,002.4,084.4,230394,003.1,W")
 RMC_VOID = nmea("GPRMC,123523,V,,,,,,,230394,,")
 GSV = nmea("GPGSV,3,1,11,03,03,111,00,04,15,270,00,06,01,010,00,13,06,292,00")
 BAD_CS = GGA[:-2] + ("00" if GGA[-2:] != "00" else "11")
@@ -40,7 +42,7 @@ def test_decode_gga_rmc_quality_sats_hdop():
     # GSV does not change the fix; it only ages by the time passed
     assert states[1][1].lat == fix0.lat and states[1][1].age_s == pytest.approx(1.0)
     assert (fix2.quality, fix2.satellites, fix2.hdop) == (2, 11, 0.7)
-    assert fix3.lat == pytest.approx(48 + 7.2 / 60) and fix3.quality == 2  # RMC keeps GGA quality
+    assert fix3.lat == pytest.approx(48 + 7.05 / 60) and fix3.quality == 2  # RMC keeps GGA quality
     assert (c.gga, c.rmc, c.other, c.checksum_errors, c.garbage) == (2, 1, 1, 0, 0)
 
 

@@ -2,7 +2,11 @@
 
 Only GGA (position, fix quality, satellites, HDOP) and RMC (position, valid flag) are
 used. Every line is checksum-verified; bad checksums, missing checksums (a line cut in
-half) and unparsable garbage are counted and skipped, never guessed at.
+half) and unparsable garbage are counted and skipped, never guessed at. A line that
+passes its checksum is still refused when it holds a second sentence start (two lines
+glued by a lost newline: the 8-bit XOR passes 1 time in 256), when a coordinate field or
+hemisphere is malformed, when a value is outside its physical range, or when the move
+from the last accepted fix is impossible (``gnss.plausible``); each is counted.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from typing import Iterable
 import pynmea2
 
 from intoer_app.capture.frame import GnssFix
+from intoer_app.gnss.plausible import JumpFilter, coordinate_problem, fix_problem
 
 
 @dataclass
@@ -26,6 +31,9 @@ class NmeaCounters:
     checksum_errors: int = 0
     garbage: int = 0
     no_fix: int = 0
+    glued: int = 0  # checksum passed, but two sentences in one line
+    out_of_range: int = 0  # a field malformed or outside its physical range
+    jumps: int = 0  # an impossible move from the last accepted fix
 
 
 class LineAssembler:
@@ -66,6 +74,8 @@ class NmeaDecoder:
         self.fix: GnssFix | None = None
         self.fix_time: float | None = None
         self._quality, self._sats, self._hdop = 1, 0, None
+        self._jumps = JumpFilter()
+        self.last_rejection: str | None = None  # why the latest refused fix was refused
 
     def feed(self, line: str, t: float) -> GnssFix | None:
         """Decode one line received at ``t``; returns the new fix when it changed."""
@@ -78,6 +88,9 @@ class NmeaDecoder:
             return None
         except (pynmea2.ParseError, ValueError, TypeError, AttributeError):
             c.garbage += 1
+            return None
+        if line.count("$") + line.count("!") > 1:
+            c.glued += 1
             return None
         kind = getattr(msg, "sentence_type", "")
         try:
@@ -95,22 +108,42 @@ class NmeaDecoder:
 
     def _gga(self, msg, t: float) -> GnssFix | None:
         quality = int(msg.gps_qual or 0)
-        self._quality = quality
-        self._sats = int(msg.num_sats or 0)
-        self._hdop = float(msg.horizontal_dil) if msg.horizontal_dil else None
+        sats = int(msg.num_sats or 0)
+        hdop = float(msg.horizontal_dil) if msg.horizontal_dil else None
         if quality == 0 or not msg.lat:
+            self._quality, self._sats, self._hdop = quality, sats, hdop
             return self._lose()
-        return self._set(GnssFix(float(msg.latitude), float(msg.longitude), quality,
-                                 self._sats, self._hdop), t)
+        fix = self._checked(msg, quality, sats, hdop)
+        if fix is None:
+            return None
+        self._quality, self._sats, self._hdop = quality, sats, hdop
+        return self._set(fix, t)
 
     def _rmc(self, msg, t: float) -> GnssFix | None:
         if msg.status != "A" or not msg.lat:
             return self._lose()
-        base = GnssFix(float(msg.latitude), float(msg.longitude), max(self._quality, 1),
-                       self._sats, self._hdop)
-        return self._set(base, t)
+        fix = self._checked(msg, max(self._quality, 1), self._sats, self._hdop)
+        return None if fix is None else self._set(fix, t)
 
-    def _set(self, fix: GnssFix, t: float) -> GnssFix:
+    def _checked(self, msg, quality: int, sats: int, hdop: float | None) -> GnssFix | None:
+        """The sentence's fix, or None (counted) when a field cannot be true."""
+        problem = coordinate_problem(msg.lat, msg.lat_dir, lon=False) or \
+            coordinate_problem(msg.lon, msg.lon_dir, lon=True)
+        fix = None
+        if problem is None:
+            fix = GnssFix(float(msg.latitude), float(msg.longitude), quality, sats, hdop)
+            problem = fix_problem(fix)
+        if problem is not None:
+            self.counters.out_of_range += 1
+            self.last_rejection = problem
+            return None
+        return fix
+
+    def _set(self, fix: GnssFix, t: float) -> GnssFix | None:
+        if not self._jumps.accept(fix, t):
+            self.counters.jumps += 1
+            self.last_rejection = f"impossible move to {fix.lat:.5f},{fix.lon:.5f}"
+            return None  # the last accepted fix stays, ageing
         self.fix, self.fix_time = fix, t
         return fix
 

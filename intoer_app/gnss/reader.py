@@ -84,6 +84,11 @@ class GnssReader:
             self._thread.join(timeout=2.0)
             self._thread = None
         self._close_port()
+        c = self.counters
+        if c.glued or c.out_of_range or c.jumps:
+            log.warning("gnss: %d impossible fix(es) dropped (%d out of range, %d impossible "
+                        "moves, %d glued lines) of %d lines", c.glued + c.out_of_range + c.jumps,
+                        c.out_of_range, c.jumps, c.glued, c.lines)
 
     # --- thread ---------------------------------------------------------------------
     def _run(self) -> None:

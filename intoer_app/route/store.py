@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import sqlite3
 import time
 from datetime import datetime, timezone
@@ -18,7 +19,10 @@ import numpy as np
 
 from intoer_app.capture.frame import GnssFix
 from intoer_app.errors import RouteFileError
+from intoer_app.gnss.plausible import plausible_track
 from intoer_app.route.model import Landmark, Route
+
+log = logging.getLogger(__name__)
 
 SCHEMA_VERSION = 1
 
@@ -248,6 +252,11 @@ def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route
         raise RouteFileError(f"{path}: route has no usable frames")
     gnss = [GnssFix(lat, lon, q or 0, s or 0, h) if lat is not None else None
             for _, lat, lon, q, s, h in rows]
+    # the route length and "in about N metres" come only from fixes that could be true
+    gnss, dropped = plausible_track(gnss, [r[0] for r in rows])
+    if dropped:
+        log.warning("%s: %d stored GNSS fix(es) impossible (out of range or an impossible "
+                    "move); not used for distances", path, dropped)
     return Route(
         name=meta.get("name", path.stem),
         manifest_sha256=meta["manifest_sha256"],
