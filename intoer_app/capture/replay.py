@@ -6,6 +6,7 @@ is what lets tests and benchmarks run the real navigation core without hardware.
 
 from __future__ import annotations
 
+import logging
 import time
 from pathlib import Path
 
@@ -14,6 +15,13 @@ import numpy as np
 
 from intoer_app.capture.frame import Frame
 from intoer_app.errors import CaptureError
+
+log = logging.getLogger(__name__)
+
+# Frame.extra key: why the source could not decode this frame. Such a frame carries no
+# image and goes down the same skip-and-count path as a blank one (embed.quality), so
+# one bad file never stops a recording or a walk.
+UNREADABLE = "unreadable"
 
 IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".bmp", ".ppm", ".pgm", ".tif", ".tiff", ".webp"}
 
@@ -34,6 +42,35 @@ def read_image(path: Path) -> np.ndarray:
     if image is None or image.size == 0:
         raise CaptureError(f"{path}: not a readable image")
     return image
+
+
+def decoded_frame(seq: int, timestamp: float, path: Path, **fields) -> Frame:
+    """The frame stored in ``path``; a 0-byte, truncated or non-image file gives a frame
+    with no image and the reason under ``extra[UNREADABLE]`` (logged), not an exception."""
+    try:
+        if _truncated_jpeg(path):
+            # OpenCV decodes the part that arrived and fills the rest with grey: a frame
+            # that would be matched as if it were a real view
+            raise CaptureError(f"{path}: truncated JPEG (no end-of-image marker)")
+        image = read_image(path)
+    except CaptureError as exc:
+        log.warning("%s; frame %d skipped", exc, seq)
+        return Frame(seq=seq, timestamp=timestamp, image=None, source=path.name,
+                     extra={UNREADABLE: str(exc)}, **fields)
+    return Frame(seq=seq, timestamp=timestamp, image=image, source=path.name, **fields)
+
+
+def _truncated_jpeg(path: Path) -> bool:
+    """A JPEG whose end-of-image marker (FFD9, after any zero padding) is missing."""
+    try:
+        with path.open("rb") as fh:
+            if fh.read(2) != b"\xff\xd8":
+                return False
+            fh.seek(0, 2)
+            fh.seek(max(0, fh.tell() - 4096))
+            return not fh.read().rstrip(b"\0").endswith(b"\xff\xd9")
+    except OSError:
+        return False  # read_image names the problem
 
 
 class _Pacer:
@@ -80,7 +117,7 @@ class ImageFolderCamera:
         path = self._files[self._i]
         ts = self._i / self.fps
         self._pacer.wait(ts)
-        frame = Frame(seq=self._i, timestamp=ts, image=read_image(path), source=path.name)
+        frame = decoded_frame(self._i, ts, path)
         self._i += 1
         return frame
 

@@ -98,11 +98,16 @@ class SessionWriter:
 
     # --- rows -----------------------------------------------------------------------
     def write_frame(self, frame: Frame) -> Frame:
+        name = f"{frame.seq:06d}.jpg"
+        if frame.image is None:
+            # The source could not decode it: a 0-byte file, so a replay meets the same
+            # undecodable frame (and says "Camera images unreadable") where the live run did.
+            saved = self._write_bytes(self.folder / "frames" / name, b"")
+            return self._frame_row(frame, name if saved else "", "", saved, frame)
         ok, buf = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
         if not ok:
             raise CaptureError(f"{self.folder}: cannot JPEG-encode frame {frame.seq}")
         replayed = dataclasses.replace(frame, image=cv2.imdecode(buf, cv2.IMREAD_COLOR))
-        name = f"{frame.seq:06d}.jpg"
         depth_name = f"{frame.seq:06d}_depth.png" if frame.depth is not None else ""
         saved = self._write_bytes(self.folder / "frames" / name, buf.tobytes())
         if saved and depth_name:
@@ -110,10 +115,15 @@ class SessionWriter:
             if not ok or not self._write_bytes(self.folder / "frames" / depth_name, dbuf.tobytes()):
                 depth_name = ""
         if not saved:
-            self.frames_not_saved += 1
             name = depth_name = ""
-        else:
+        return self._frame_row(frame, name, depth_name, saved, replayed)
+
+    def _frame_row(self, frame: Frame, name: str, depth_name: str, saved: bool,
+                   replayed: Frame) -> Frame:
+        if saved:
             self.frames_saved += 1
+        else:
+            self.frames_not_saved += 1
         g: GnssFix | None = frame.gnss
         self._row("frames.csv", [frame.seq, _f(frame.timestamp), name, depth_name,
                                  _f(g.lat) if g else "", _f(g.lon) if g else "",

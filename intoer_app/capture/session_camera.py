@@ -13,7 +13,7 @@ from pathlib import Path
 import cv2
 
 from intoer_app.capture.frame import Frame
-from intoer_app.capture.replay import _Pacer, read_image
+from intoer_app.capture.replay import _Pacer, decoded_frame
 from intoer_app.capture.session import SessionData, SessionEvent, load_session
 from intoer_app.errors import CaptureError
 
@@ -74,12 +74,11 @@ class SessionCamera:
         row = rows[self._i]
         self._i += 1
         self._pacer.wait(row.timestamp)
-        image = read_image(self.folder / "frames" / row.file)
         depth = None
         if row.depth_file:
             depth = cv2.imread(str(self.folder / "frames" / row.depth_file), cv2.IMREAD_UNCHANGED)
-        return Frame(seq=row.seq, timestamp=row.timestamp, image=image, depth=depth,
-                     gnss=row.gnss, source=row.file)
+        return decoded_frame(row.seq, row.timestamp, self.folder / "frames" / row.file,
+                             depth=depth, gnss=row.gnss)
 
     def close(self) -> None:
         self._i = 0

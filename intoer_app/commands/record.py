@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 
 from intoer_app.capture.camera import frames, open_camera
+from intoer_app.capture.replay import ImageFolderCamera
 from intoer_app.commands.common import (add_camera_flags, add_config_flag, add_model_flag,
                                         camera_options, settings_table)
 from intoer_app.embed.embedder import Embedder
@@ -38,8 +39,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     table = settings_table(args)
     embedder = Embedder(args.model_dir)
-    landmarks = read_landmarks(args.landmarks) if args.landmarks else []
     camera = open_camera(args.camera, **camera_options(args, table))
+    # a folder's frame count is known up front: an index past it is refused before recording
+    n_frames = len(camera) if isinstance(camera, ImageFolderCamera) else None
+    landmarks = read_landmarks(args.landmarks, n_frames) if args.landmarks else []
     with contextlib.ExitStack() as stack:
         source, on_frame, marked = _live_inputs(args, table, camera, embedder, stack)
         summary = record_route(_then(frames(source), marked), embedder, args.out,

@@ -14,11 +14,16 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from intoer_app.capture.frame import Frame
+from intoer_app.capture.replay import UNREADABLE
 from intoer_app.embed.quality import frame_problem
 from intoer_app.match.result import MatchResult
-from intoer_app.speak.cue import Cue
+from intoer_app.speak.cue import Cue, CueKind, Priority
 
 log = logging.getLogger(__name__)
+
+# Undecodable frames in a row before the wearer hears it once (half a second at 10 fps):
+# one bad file is only logged, a camera source that keeps failing is said.
+UNREADABLE_SAY_AFTER = 5
 
 
 @dataclass
@@ -46,13 +51,15 @@ class NavigationCore:
         self.policy = policy
         self.last_skip_reason: str | None = None
         self._n_skipped = 0
+        self.unreadable = 0  # frames the source could not decode (skipped)
+        self._unreadable_run = 0
 
     def start(self, t: float) -> list[Cue]:
         return list(self.policy.start(t))
 
     def embed(self, frame: Frame) -> np.ndarray | None:
         """uint8 descriptor of ``frame``, or None (reason in ``last_skip_reason``)."""
-        problem = frame_problem(frame.image)
+        problem = frame.extra.get(UNREADABLE) or frame_problem(frame.image)
         if problem is not None:
             self.last_skip_reason = f"frame {frame.seq}: {problem}"
             self._n_skipped += 1
@@ -65,12 +72,25 @@ class NavigationCore:
 
     def localize(self, frame: Frame, code: np.ndarray | None) -> StepResult:
         """Match one embedded frame and run the cue policy on the result."""
+        cues = self._unreadable_cues(frame)
         if code is None:
-            return StepResult(frame.seq, frame.timestamp, None, [], self.last_skip_reason)
+            return StepResult(frame.seq, frame.timestamp, None, cues, self.last_skip_reason)
         desc = self.embedder.decode(code)
         match = self.matcher.push(desc, frame.timestamp)
-        cues = list(self.policy.update(match))
+        cues += list(self.policy.update(match))
         return StepResult(frame.seq, frame.timestamp, match, cues)
+
+    def _unreadable_cues(self, frame: Frame) -> list[Cue]:
+        """Said once per run of ``UNREADABLE_SAY_AFTER`` undecodable frames in a row."""
+        if UNREADABLE not in frame.extra:
+            self._unreadable_run = 0
+            return []
+        self.unreadable += 1
+        self._unreadable_run += 1
+        if self._unreadable_run != UNREADABLE_SAY_AFTER:
+            return []
+        return [Cue(CueKind.CAMERA_LOST, "Camera images unreadable.", Priority.HIGH,
+                    earcon="camera_lost", time=frame.timestamp, frame=frame.seq)]
 
     def step(self, frame: Frame) -> StepResult:
         return self.localize(frame, self.embed(frame))
