@@ -70,10 +70,8 @@ mkdir -p "$PREFIX/src"
 cp -r "$SRC/deploy" "$PREFIX/src/"
 [ -d "$SRC/models" ] && cp -r "$SRC/models" "$PREFIX/" || true
 
-echo "== OAK-D udev rule"
-cat > /etc/udev/rules.d/80-movidius.rules <<'RULE'
-SUBSYSTEM=="usb", ATTRS{idVendor}=="03e7", MODE="0666"
-RULE
+echo "== OAK-D udev rule (camera for the intoer group only)"
+install -m 0644 "$SRC/deploy/80-movidius.rules" /etc/udev/rules.d/80-movidius.rules
 udevadm control --reload-rules
 udevadm trigger || true
 

@@ -21,8 +21,8 @@ def test_install_script_is_valid_bash_and_installs_udev_rule():
     script = DEPLOY / "install.sh"
     subprocess.run(["bash", "-n", str(script)], check=True)
     text = script.read_text()
-    assert 'SUBSYSTEM=="usb", ATTRS{idVendor}=="03e7", MODE="0666"' in text
-    assert "/etc/udev/rules.d/80-movidius.rules" in text
+    # the rule itself (intoer group only) is checked in tests/test_faults_privacy.py
+    assert '"$SRC/deploy/80-movidius.rules" /etc/udev/rules.d/80-movidius.rules' in text
     for needed in ("espeak-ng", "alsa-utils", "python3-venv", "/opt/intoer", "useradd --system",
                    "/etc/intoer/config.toml" if "/etc/intoer/config.toml" in text else "$ETC/config.toml"):
         assert needed in text, needed

@@ -36,6 +36,7 @@ import numpy as np
 
 from intoer_app.capture.frame import Frame, GnssFix
 from intoer_app.errors import CaptureError
+from intoer_app.private import DIR_MODE, open_private, private_dir
 
 log = logging.getLogger(__name__)
 
@@ -79,12 +80,13 @@ class SessionWriter:
         self._lock = threading.Lock()  # rows come from the embed and the match thread
         self._last_sync = time.monotonic()
         try:
-            (self.folder / "frames").mkdir(parents=True, exist_ok=True)
+            private_dir(self.folder / "frames")
+            os.chmod(self.folder, DIR_MODE)  # also when it was made (empty) beforehand
         except OSError as exc:
             raise CaptureError(f"{self.folder}: cannot create session folder ({exc})") from None
         self.manifest: dict[str, Any] = {
             "schema_version": SCHEMA_VERSION, "kind": kind, "camera": camera,
-            "route_file": route_file, "model_manifest_sha256": model_sha256,
+            **_route_paths(route_file, self.folder), "model_manifest_sha256": model_sha256,
             "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
             "settings": _jsonable(settings or {}),
         }
@@ -174,7 +176,7 @@ class SessionWriter:
 
     # --- internals ------------------------------------------------------------------
     def _open_csv(self, name: str, header: list[str]) -> None:
-        fh = (self.folder / name).open("w", newline="", encoding="utf-8", buffering=1)
+        fh = open_private(self.folder / name, "w", newline="", encoding="utf-8", buffering=1)
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(header)
         self._files[name] = (fh, writer)
@@ -202,7 +204,7 @@ class SessionWriter:
         if not self._frames_enabled:
             return False
         try:
-            with path.open("wb") as fh:
+            with open_private(path, "wb") as fh:
                 fh.write(data)
             return True
         except OSError as exc:
@@ -228,8 +230,19 @@ class SessionWriter:
 
     def _write_manifest(self) -> None:
         tmp = self.folder / "manifest.json.tmp"
-        tmp.write_text(json.dumps(self.manifest, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+        with open_private(tmp, "w", encoding="utf-8") as fh:
+            fh.write(json.dumps(self.manifest, indent=2, sort_keys=True) + "\n")
         os.replace(tmp, self.folder / "manifest.json")
+
+
+def _route_paths(route_file: str | None, folder: Path) -> dict[str, str | None]:
+    """The route as an absolute path, and relative to the session folder, so a replay
+    finds it from any working folder, and after session and routes moved together."""
+    if not route_file:
+        return {"route_file": route_file}
+    absolute = Path(route_file).resolve()
+    return {"route_file": str(absolute),
+            "route_file_relative": os.path.relpath(absolute, folder.resolve())}
 
 
 def _jsonable(value: Any) -> Any:
@@ -275,8 +288,11 @@ class SessionData:
 
 
 def load_session(folder: Path) -> SessionData:
-    """Parse a session folder; a missing or malformed file is a one-line CaptureError."""
+    """Parse a session folder; a missing or malformed file is one CaptureError line that
+    names the file and the field (and the line of a CSV)."""
     folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise CaptureError(f"{folder}: is a file, not a session folder")
     mpath = folder / "manifest.json"
     try:
         manifest = json.loads(mpath.read_text(encoding="utf-8"))
@@ -284,41 +300,74 @@ def load_session(folder: Path) -> SessionData:
         raise CaptureError(f"{folder}: not a session folder (no manifest.json)") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise CaptureError(f"{mpath}: invalid JSON ({exc})") from None
+    except OSError as exc:
+        raise CaptureError(f"{mpath}: cannot read ({exc.strerror})") from None
+    if not isinstance(manifest, dict):
+        raise CaptureError(f"{mpath}: is a JSON {type(manifest).__name__}, not an object")
     if manifest.get("schema_version") != SCHEMA_VERSION:
         raise CaptureError(f"{mpath}: session schema {manifest.get('schema_version')!r} "
                            f"is not supported (expected {SCHEMA_VERSION})")
-    frames = [_frame_row(r, folder) for r in _csv_rows(folder / "frames.csv", FRAMES_HEADER)]
-    events = [SessionEvent(float(r["time"]), int(r["frame"]), r["kind"], r["value"])
-              for r in _csv_rows(folder / "events.csv", EVENTS_HEADER, required=False)]
-    cues = _csv_rows(folder / "cues.csv", CUES_HEADER, required=False)
-    positions = [(int(r["frame"]), int(r["route_index"]) if r["route_index"] else None,
-                  float(r["confidence"]) if r["confidence"] else None)
-                 for r in _csv_rows(folder / "positions.csv", POSITIONS_HEADER, required=False)]
+    for key, kind in (("settings", dict), ("route_file", str), ("model_manifest_sha256", str),
+                      ("kind", str), ("camera", str)):
+        if manifest.get(key) is not None and not isinstance(manifest[key], kind):
+            raise CaptureError(f"{mpath}: field {key!r} is {type(manifest[key]).__name__}, "
+                               f"not {'an object' if kind is dict else 'text'}")
+    fpath, epath, ppath = folder / "frames.csv", folder / "events.csv", folder / "positions.csv"
+    frames = [_frame_row(fpath, n, r) for n, r in _csv_rows(fpath, FRAMES_HEADER)]
+    events = [SessionEvent(_num(epath, n, r, "time", float, finite=False), _num(epath, n, r, "frame", int),
+                           r["kind"], r["value"])
+              for n, r in _csv_rows(epath, EVENTS_HEADER, required=False)]
+    cues = [r for _, r in _csv_rows(folder / "cues.csv", CUES_HEADER, required=False)]
+    positions = [(_num(ppath, n, r, "frame", int), _num(ppath, n, r, "route_index", int, True),
+                  _num(ppath, n, r, "confidence", float, True))
+                 for n, r in _csv_rows(ppath, POSITIONS_HEADER, required=False)]
     return SessionData(folder, manifest, frames, events, cues, positions)
 
 
-def _csv_rows(path: Path, header: list[str], required: bool = True) -> list[dict[str, str]]:
+def _csv_rows(path: Path, header: list[str], required: bool = True) -> list[tuple[int, dict[str, str]]]:
+    """(line number, row) of every whole row of a session CSV."""
     if not path.exists():
         if required:
             raise CaptureError(f"{path}: missing from session")
         return []
-    with path.open(newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        if reader.fieldnames != header:
-            raise CaptureError(f"{path}: unexpected columns {reader.fieldnames} (want {header})")
-        # A walk cut off by power loss may end in a half-written row: keep whole rows only.
-        return [r for r in reader if None not in r.values() and None not in r]
-
-
-def _frame_row(r: dict[str, str], folder: Path) -> FrameRow:
     try:
-        gnss = None
-        if r["lat"]:
-            gnss = GnssFix(float(r["lat"]), float(r["lon"]), int(r["quality"]), int(r["sats"]),
-                           float(r["hdop"]) if r["hdop"] else None, float(r["age_s"] or 0.0))
-        return FrameRow(int(r["seq"]), float(r["timestamp"]), r["file"], r["depth_file"], gnss)
-    except ValueError as exc:
-        raise CaptureError(f"{folder / 'frames.csv'}: bad row {r} ({exc})") from None
+        with path.open(newline="", encoding="utf-8") as fh:
+            reader = csv.DictReader(fh)
+            if reader.fieldnames != header:
+                raise CaptureError(f"{path}: unexpected columns {reader.fieldnames} (want {header})")
+            # A walk cut off by power loss may end in a half-written row: keep whole rows only.
+            return [(reader.line_num, r) for r in reader if None not in r.values() and None not in r]
+    except UnicodeDecodeError as exc:
+        raise CaptureError(f"{path}: not UTF-8 text (byte {exc.start}); the file is damaged") from None
+    except (OSError, csv.Error) as exc:
+        raise CaptureError(f"{path}: cannot read ({exc})") from None
+
+
+def _num(path: Path, line: int, row: dict[str, str], field: str, kind: type,
+         optional: bool = False, finite: bool = True):
+    """``row[field]`` as ``kind`` (None for an empty optional one), or one CaptureError line."""
+    text = row[field]
+    if optional and text == "":
+        return None
+    try:
+        value = kind(text)
+    except ValueError:
+        value = None
+    if value is None or (finite and kind is float and not np.isfinite(value)):
+        raise CaptureError(f"{path}:{line}: field {field!r} is {text!r}, not "
+                           f"{'a whole number' if kind is int else 'a number'}")
+    return value
+
+
+def _frame_row(path: Path, line: int, r: dict[str, str]) -> FrameRow:
+    gnss = None
+    if r["lat"]:
+        gnss = GnssFix(_num(path, line, r, "lat", float), _num(path, line, r, "lon", float),
+                       _num(path, line, r, "quality", int), _num(path, line, r, "sats", int),
+                       _num(path, line, r, "hdop", float, True),
+                       _num(path, line, r, "age_s", float, True) or 0.0)
+    return FrameRow(_num(path, line, r, "seq", int), _num(path, line, r, "timestamp", float),
+                    r["file"], r["depth_file"], gnss)
 
 
 def cue_row(cue) -> list[str]:
@@ -335,7 +384,7 @@ def position_row(seq: int, match) -> list[str]:
 
 
 def write_csv(path: Path, header: list[str], rows: list[list[str]]) -> None:
-    with Path(path).open("w", newline="", encoding="utf-8") as fh:
+    with open_private(Path(path), "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(header)
         writer.writerows(rows)

@@ -34,15 +34,35 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def resolve_route(session: Path, manifest: dict, override: Path | None) -> Path:
+    """The route the live run navigated: ``--route``, else the manifest's absolute
+    ``route_file``, else ``route_file_relative`` to the session folder (session and
+    routes moved together), else the name as typed (older sessions, from the working
+    folder), else a file of that name inside the session folder."""
     if override is not None:
         return override
+    mpath = session / "manifest.json"
     name = manifest.get("route_file")
     if not name:
-        raise CaptureError(f"{session}/manifest.json: no route_file; pass --route")
-    path = Path(name)
-    if not path.exists() and (session / path.name).exists():
-        path = session / path.name  # session copied together with its route
-    return path
+        raise CaptureError(f"{mpath}: no route_file; pass --route")
+    tried = [Path(name)]
+    if manifest.get("route_file_relative"):
+        tried.append(session / manifest["route_file_relative"])
+    tried.append(session / Path(name).name)
+    for path in tried:
+        if path.is_file():
+            return path
+    raise CaptureError(f"{mpath}: route_file {name!r} not found (looked at "
+                       f"{', '.join(str(p) for p in tried)}); pass --route")
+
+
+def _stored(cls, section: str, settings: dict, session: Path):
+    """A settings dataclass from the manifest, through the same validation as TOML."""
+    from intoer_app.config import build
+
+    table = settings.get(section, {})
+    if not isinstance(table, dict):
+        raise CaptureError(f"{session / 'manifest.json'}: settings.{section} is not an object")
+    return build(cls, section, {section: table}, source=f"{session / 'manifest.json'} settings")
 
 
 def build_core(session: Path, manifest: dict, route: Path | None = None,
@@ -52,13 +72,20 @@ def build_core(session: Path, manifest: dict, route: Path | None = None,
     from intoer_app.nav.assemble import build_pipeline
     from intoer_app.nav.policy import PolicySettings
 
+    mpath = session / "manifest.json"
     settings = manifest.get("settings", {})
+    spacing = settings.get("frame_spacing_m")
+    if spacing is not None and (isinstance(spacing, bool) or not isinstance(spacing, (int, float))):
+        raise CaptureError(f"{mpath}: settings.frame_spacing_m is {spacing!r}, not a number")
+    for key in ("model_dir", "matcher"):
+        if settings.get(key) is not None and not isinstance(settings[key], str):
+            raise CaptureError(f"{mpath}: settings.{key} is {settings[key]!r}, not text")
     model_dir = model_dir or (Path(settings["model_dir"]) if settings.get("model_dir") else None)
     pipe = build_pipeline(resolve_route(session, manifest, route), model_dir=model_dir,
                           matcher=settings.get("matcher", "online"),
-                          params=FlowParams(**settings.get("match", {})),
-                          policy=PolicySettings(**settings.get("policy", {})),
-                          frame_spacing_m=settings.get("frame_spacing_m"))
+                          params=_stored(FlowParams, "match", settings, session),
+                          policy=_stored(PolicySettings, "policy", settings, session),
+                          frame_spacing_m=spacing)
     want = manifest.get("model_manifest_sha256")
     if want and want != pipe.embedder.manifest_sha256:
         raise ModelError(f"{session}: recorded with model {want[:12]}, but the model in use is "

@@ -45,6 +45,7 @@ def run_info(args: argparse.Namespace) -> int:
 def run_finish(args: argparse.Namespace) -> int:
     from intoer_app.embed.embedder import Embedder
     embedder = Embedder(args.model_dir)
-    finish_route(args.route, embedder.decode)
+    # statistics decoded with another model's code map would be silently wrong: refuse
+    finish_route(args.route, embedder.decode, expected_manifest_sha256=embedder.manifest_sha256)
     print(f"{args.route}: finished")
     return 0

@@ -20,6 +20,7 @@ import numpy as np
 from intoer_app.capture.frame import GnssFix
 from intoer_app.errors import RouteFileError
 from intoer_app.gnss.plausible import plausible_track
+from intoer_app.private import open_private, private_dir
 from intoer_app.route.model import Landmark, Route
 
 log = logging.getLogger(__name__)
@@ -58,7 +59,14 @@ class RouteWriter:
         self.path = Path(path)
         if self.path.exists():
             raise RouteFileError(f"{self.path}: route file already exists (choose another name)")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            private_dir(self.path.parent)
+            # created 0600 before SQLite opens it: SQLite gives -wal and -shm the same mode
+            open_private(self.path, "wb", exclusive=True).close()
+        except FileExistsError:
+            raise RouteFileError(f"{self.path}: route file already exists (choose another name)") from None
+        except OSError as exc:
+            raise RouteFileError(f"{self.path}: cannot create the route file ({exc.strerror})") from None
         self.dim = dim
         self._db = sqlite3.connect(self.path, check_same_thread=False)
         self._db.execute("PRAGMA journal_mode=WAL")
@@ -172,15 +180,18 @@ def _two_pass_stats(n: int, rows) -> tuple[np.ndarray, np.ndarray]:
     return mean.astype(np.float32), np.sqrt(sq / n).astype(np.float32)
 
 
-def finish_route(path: Path, decode) -> None:
+def finish_route(path: Path, decode, expected_manifest_sha256: str | None = None) -> None:
     """Compute and store what matching needs before its first frame -- the route's
     descriptor mean/std, and the matcher's index (``match.route_vectors.RouteIndex``) --
     and mark the route complete. Streams: nothing of the size of the route is held as
-    floats."""
+    floats. ``expected_manifest_sha256``: the model of ``decode``; a route recorded with
+    another model is refused (its statistics would be computed with the wrong decoding)."""
     from intoer_app.match.route_vectors import CodeMap, RouteVectors
 
     with _connect(path) as db:
-        dim = int(_meta(db, path)["dim"])
+        meta = _meta(db, path)
+        _check_model(path, meta, expected_manifest_sha256)
+        dim = _dim(meta, path)
         codes = _codes(db, dim, path)
         if len(codes) < 2:
             raise RouteFileError(f"{path}: route has {len(codes)} frames; at least 2 are needed")
@@ -212,7 +223,87 @@ def _meta(db: sqlite3.Connection, path: Path) -> dict[str, str]:
     if meta.get("schema_version") != str(SCHEMA_VERSION):
         raise RouteFileError(f"{path}: route schema version {meta.get('schema_version')!r}, "
                              f"this app reads {SCHEMA_VERSION}")
+    if not isinstance(meta.get("manifest_sha256"), str) or not meta["manifest_sha256"]:
+        raise RouteFileError(f"{path}: meta 'manifest_sha256' is missing (not a route file "
+                             "written by intoer record)")
     return meta
+
+
+def _check_model(path: Path, meta: dict, expected: str | None) -> None:
+    if expected and meta["manifest_sha256"] != expected:
+        raise RouteFileError(
+            f"{path}: route was recorded with another model (manifest "
+            f"{meta['manifest_sha256'][:12]}, this app uses {expected[:12]}); "
+            "record the route again")
+
+
+def _dim(meta: dict, path: Path) -> int:
+    """The descriptor length stored in meta ``dim``: a positive whole number."""
+    value = meta.get("dim")
+    if value is None:
+        raise RouteFileError(f"{path}: meta 'dim' is missing (corrupt route file)")
+    try:
+        dim = int(value)
+    except (TypeError, ValueError):
+        dim = 0
+    if dim <= 0:
+        raise RouteFileError(f"{path}: meta 'dim' is {value!r}, not a positive whole number")
+    return dim
+
+
+def _extra(meta: dict, path: Path) -> dict:
+    try:
+        extra = json.loads(meta.get("extra", "{}"))
+    except (TypeError, ValueError) as exc:
+        raise RouteFileError(f"{path}: meta 'extra' is not JSON ({exc})") from None
+    if not isinstance(extra, dict):
+        raise RouteFileError(f"{path}: meta 'extra' is {type(extra).__name__}, not a JSON object")
+    return extra
+
+
+def _real(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
+
+
+def _bad_timestamp(db: sqlite3.Connection, path: Path) -> None:
+    """Refuse a frame whose timestamp is not a finite number (SQLite stores any text)."""
+    row = db.execute("SELECT idx, timestamp FROM frames WHERE typeof(timestamp) NOT IN "
+                     "('real', 'integer') OR timestamp != timestamp OR abs(timestamp) > 1e300 "
+                     "ORDER BY idx LIMIT 1").fetchone()
+    if row is not None:
+        raise RouteFileError(f"{path}: frames.timestamp of frame {row[0]} is {row[1]!r}, "
+                             "not a number")
+
+
+def _stored_fix(row) -> GnssFix | None:
+    """A stored fix; a malformed one (text, NaN) is treated like an impossible one."""
+    _, lat, lon, q, sats, h = row
+    if lat is None:
+        return None
+    if not (_real(lat) and _real(lon) and (h is None or _real(h))
+            and all(v is None or (isinstance(v, int) and not isinstance(v, bool)) for v in (q, sats))):
+        return GnssFix(float("nan"), float("nan"))  # refused by plausible_track
+    return GnssFix(float(lat), float(lon), q or 0, sats or 0, None if h is None else float(h))
+
+
+def _landmarks(rows, n: int, path: Path) -> list[Landmark]:
+    out = []
+    for k, (i, kind, label) in enumerate(rows, start=1):
+        if not (isinstance(i, int) and 0 <= i < n):
+            raise RouteFileError(f"{path}: landmarks.frame_index {i!r} (landmark {k}) is not a "
+                                 f"frame of this route (0..{n - 1})")
+        if not (isinstance(kind, str) and isinstance(label, str) and label.strip()):
+            raise RouteFileError(f"{path}: landmarks.kind/label of landmark {k} is not text")
+        out.append(Landmark(i, kind, label))
+    return out
+
+
+def _stat(stats: dict, name: str, dim: int, path: Path) -> np.ndarray:
+    blob = stats.get(name)
+    if not isinstance(blob, bytes) or len(blob) != 4 * dim:
+        raise RouteFileError(f"{path}: stats '{name}' is not {dim} float32 values (corrupt "
+                             "file; run `intoer route finish` again)")
+    return np.frombuffer(blob, dtype=np.float32).copy()
 
 
 def _codes(db: sqlite3.Connection, dim: int, path: Path) -> np.ndarray:
@@ -220,6 +311,9 @@ def _codes(db: sqlite3.Connection, dim: int, path: Path) -> np.ndarray:
         rows = db.execute("SELECT descriptor FROM frames ORDER BY idx").fetchall()
     except sqlite3.DatabaseError as exc:
         raise RouteFileError(f"{path}: frames unreadable, file truncated or corrupt ({exc})") from None
+    bad = next((i for i, r in enumerate(rows) if not isinstance(r[0], bytes)), None)
+    if bad is not None:
+        raise RouteFileError(f"{path}: frames.descriptor of frame {bad} is not binary (corrupt file)")
     if any(len(r[0]) != dim for r in rows):
         raise RouteFileError(f"{path}: a stored descriptor is not {dim} bytes (corrupt file)")
     return np.frombuffer(b"".join(r[0] for r in rows), dtype=np.uint8).reshape(len(rows), dim)
@@ -230,17 +324,15 @@ def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route
     path = Path(path)
     with _connect(path) as db:
         meta = _meta(db, path)
-        if expected_manifest_sha256 and meta.get("manifest_sha256") != expected_manifest_sha256:
-            raise RouteFileError(
-                f"{path}: route was recorded with another model (manifest "
-                f"{meta.get('manifest_sha256', '?')[:12]}, this app uses {expected_manifest_sha256[:12]}); "
-                "record the route again")
+        _check_model(path, meta, expected_manifest_sha256)
         if meta.get("complete") != "1":
             raise RouteFileError(f"{path}: route recording was not finished "
                                  "(run `intoer route finish` to complete it)")
-        dim = int(meta["dim"])
+        dim = _dim(meta, path)
+        extra = _extra(meta, path)
         codes = _codes(db, dim, path)
         try:
+            _bad_timestamp(db, path)
             rows = db.execute("SELECT timestamp, lat, lon, fix_quality, satellites, hdop "
                               "FROM frames ORDER BY idx").fetchall()
             lms = db.execute("SELECT frame_index, kind, label FROM landmarks "
@@ -250,26 +342,24 @@ def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route
             raise RouteFileError(f"{path}: file truncated or corrupt ({exc})") from None
     if len(codes) < 2 or "mean" not in stats:
         raise RouteFileError(f"{path}: route has no usable frames")
-    gnss = [GnssFix(lat, lon, q or 0, s or 0, h) if lat is not None else None
-            for _, lat, lon, q, s, h in rows]
     # the route length and "in about N metres" come only from fixes that could be true
-    gnss, dropped = plausible_track(gnss, [r[0] for r in rows])
+    gnss, dropped = plausible_track([_stored_fix(r) for r in rows], [r[0] for r in rows])
     if dropped:
-        log.warning("%s: %d stored GNSS fix(es) impossible (out of range or an impossible "
-                    "move); not used for distances", path, dropped)
+        log.warning("%s: %d stored GNSS fix(es) malformed or impossible (out of range or an "
+                    "impossible move); not used for distances", path, dropped)
     return Route(
-        name=meta.get("name", path.stem),
+        name=str(meta.get("name", path.stem)),
         manifest_sha256=meta["manifest_sha256"],
         codes=codes,
         timestamps=np.array([r[0] for r in rows], dtype=np.float64),
-        landmarks=[Landmark(int(i), k, lab) for i, k, lab in lms],
+        landmarks=_landmarks(lms, len(codes), path),
         gnss=gnss,
-        mean=np.frombuffer(stats["mean"], dtype=np.float32).copy(),
-        std=np.frombuffer(stats["std"], dtype=np.float32).copy(),
+        mean=_stat(stats, "mean", dim, path),
+        std=_stat(stats, "std", dim, path),
         index=_index(stats, len(codes), dim),
-        camera=meta.get("camera", ""),
-        created=meta.get("created", ""),
-        meta=json.loads(meta.get("extra", "{}")),
+        camera=str(meta.get("camera", "")),
+        created=str(meta.get("created", "")),
+        meta=extra,
     )
 
 
@@ -277,7 +367,10 @@ def _index(stats: dict[str, bytes], n: int, dim: int):
     """The stored matcher index, None for a file finished before it existed."""
     from intoer_app.match.route_vectors import RouteIndex
 
-    return RouteIndex.from_blobs(stats, n, dim)
+    try:
+        return RouteIndex.from_blobs(stats, n, dim)
+    except (AttributeError, TypeError, UnicodeDecodeError):  # a blob stored as text
+        return None
 
 
 def route_summary(path: Path) -> dict:
@@ -285,6 +378,7 @@ def route_summary(path: Path) -> dict:
     with _connect(path) as db:
         meta = _meta(db, path)
         try:
+            _bad_timestamp(db, path)
             n, t0, t1 = db.execute("SELECT count(*), min(timestamp), max(timestamp) FROM frames").fetchone()
             n_gnss = db.execute("SELECT count(*) FROM frames WHERE lat IS NOT NULL").fetchone()[0]
             lms = db.execute("SELECT frame_index, kind, label FROM landmarks ORDER BY frame_index").fetchall()
@@ -295,5 +389,6 @@ def route_summary(path: Path) -> dict:
         "camera": meta.get("camera"), "model_manifest_sha256": meta.get("manifest_sha256"),
         "complete": meta.get("complete") == "1", "frames": n,
         "duration_s": round((t1 - t0), 2) if n else 0.0, "frames_with_gnss": n_gnss,
-        "landmarks": [{"frame": i, "kind": k, "label": lab} for i, k, lab in lms],
+        "landmarks": [{"frame": lm.frame_index, "kind": lm.kind, "label": lm.label}
+                      for lm in _landmarks(lms, n, path)],
     }

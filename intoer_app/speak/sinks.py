@@ -19,6 +19,7 @@ from typing import Protocol
 
 import numpy as np
 
+from intoer_app.private import open_private, private_dir
 from intoer_app.speak.wavio import write_wav
 
 log = logging.getLogger(__name__)
@@ -66,8 +67,7 @@ class WavTimelineSink:
 
     @classmethod
     def in_dir(cls, directory: str | Path, sample_rate: int = 22050) -> "WavTimelineSink":
-        d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
+        d = private_dir(Path(directory))
         return cls(d / "cues.wav", d / "timeline.csv", sample_rate)
 
     def play(self, samples: np.ndarray, start_s: float) -> None:
@@ -99,9 +99,10 @@ class WavTimelineSink:
         if self._closed:
             return
         self._closed = True
-        self.wav_path.parent.mkdir(parents=True, exist_ok=True)
-        write_wav(self.wav_path, self.audio(), self.sample_rate)
-        with self.csv_path.open("w", newline="") as fh:
+        private_dir(self.wav_path.parent)  # what was said, and when, is the wearer's only
+        with open_private(self.wav_path, "wb") as fh:
+            write_wav(fh, self.audio(), self.sample_rate)
+        with open_private(self.csv_path, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=TIMELINE_COLUMNS)
             w.writeheader()
             for e in self.entries:
