@@ -21,7 +21,8 @@ from intoer_app.capture.frame import GnssFix
 from intoer_app.errors import RouteFileError
 from intoer_app.gnss.plausible import plausible_track
 from intoer_app.private import open_private, private_dir
-from intoer_app.route.model import Landmark, Route
+from intoer_app.route import fields
+from intoer_app.route.model import Route
 
 log = logging.getLogger(__name__)
 
@@ -191,7 +192,7 @@ def finish_route(path: Path, decode, expected_manifest_sha256: str | None = None
     with _connect(path) as db:
         meta = _meta(db, path)
         _check_model(path, meta, expected_manifest_sha256)
-        dim = _dim(meta, path)
+        dim = fields.descriptor_dim(meta, path)
         codes = _codes(db, dim, path)
         if len(codes) < 2:
             raise RouteFileError(f"{path}: route has {len(codes)} frames; at least 2 are needed")
@@ -237,75 +238,6 @@ def _check_model(path: Path, meta: dict, expected: str | None) -> None:
             "record the route again")
 
 
-def _dim(meta: dict, path: Path) -> int:
-    """The descriptor length stored in meta ``dim``: a positive whole number."""
-    value = meta.get("dim")
-    if value is None:
-        raise RouteFileError(f"{path}: meta 'dim' is missing (corrupt route file)")
-    try:
-        dim = int(value)
-    except (TypeError, ValueError):
-        dim = 0
-    if dim <= 0:
-        raise RouteFileError(f"{path}: meta 'dim' is {value!r}, not a positive whole number")
-    return dim
-
-
-def _extra(meta: dict, path: Path) -> dict:
-    try:
-        extra = json.loads(meta.get("extra", "{}"))
-    except (TypeError, ValueError) as exc:
-        raise RouteFileError(f"{path}: meta 'extra' is not JSON ({exc})") from None
-    if not isinstance(extra, dict):
-        raise RouteFileError(f"{path}: meta 'extra' is {type(extra).__name__}, not a JSON object")
-    return extra
-
-
-def _real(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v)
-
-
-def _bad_timestamp(db: sqlite3.Connection, path: Path) -> None:
-    """Refuse a frame whose timestamp is not a finite number (SQLite stores any text)."""
-    row = db.execute("SELECT idx, timestamp FROM frames WHERE typeof(timestamp) NOT IN "
-                     "('real', 'integer') OR timestamp != timestamp OR abs(timestamp) > 1e300 "
-                     "ORDER BY idx LIMIT 1").fetchone()
-    if row is not None:
-        raise RouteFileError(f"{path}: frames.timestamp of frame {row[0]} is {row[1]!r}, "
-                             "not a number")
-
-
-def _stored_fix(row) -> GnssFix | None:
-    """A stored fix; a malformed one (text, NaN) is treated like an impossible one."""
-    _, lat, lon, q, sats, h = row
-    if lat is None:
-        return None
-    if not (_real(lat) and _real(lon) and (h is None or _real(h))
-            and all(v is None or (isinstance(v, int) and not isinstance(v, bool)) for v in (q, sats))):
-        return GnssFix(float("nan"), float("nan"))  # refused by plausible_track
-    return GnssFix(float(lat), float(lon), q or 0, sats or 0, None if h is None else float(h))
-
-
-def _landmarks(rows, n: int, path: Path) -> list[Landmark]:
-    out = []
-    for k, (i, kind, label) in enumerate(rows, start=1):
-        if not (isinstance(i, int) and 0 <= i < n):
-            raise RouteFileError(f"{path}: landmarks.frame_index {i!r} (landmark {k}) is not a "
-                                 f"frame of this route (0..{n - 1})")
-        if not (isinstance(kind, str) and isinstance(label, str) and label.strip()):
-            raise RouteFileError(f"{path}: landmarks.kind/label of landmark {k} is not text")
-        out.append(Landmark(i, kind, label))
-    return out
-
-
-def _stat(stats: dict, name: str, dim: int, path: Path) -> np.ndarray:
-    blob = stats.get(name)
-    if not isinstance(blob, bytes) or len(blob) != 4 * dim:
-        raise RouteFileError(f"{path}: stats '{name}' is not {dim} float32 values (corrupt "
-                             "file; run `intoer route finish` again)")
-    return np.frombuffer(blob, dtype=np.float32).copy()
-
-
 def _codes(db: sqlite3.Connection, dim: int, path: Path) -> np.ndarray:
     try:
         rows = db.execute("SELECT descriptor FROM frames ORDER BY idx").fetchall()
@@ -328,11 +260,11 @@ def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route
         if meta.get("complete") != "1":
             raise RouteFileError(f"{path}: route recording was not finished "
                                  "(run `intoer route finish` to complete it)")
-        dim = _dim(meta, path)
-        extra = _extra(meta, path)
+        dim = fields.descriptor_dim(meta, path)
+        extra = fields.extra_meta(meta, path)
         codes = _codes(db, dim, path)
         try:
-            _bad_timestamp(db, path)
+            fields.bad_timestamp(db, path)
             rows = db.execute("SELECT timestamp, lat, lon, fix_quality, satellites, hdop "
                               "FROM frames ORDER BY idx").fetchall()
             lms = db.execute("SELECT frame_index, kind, label FROM landmarks "
@@ -343,7 +275,7 @@ def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route
     if len(codes) < 2 or "mean" not in stats:
         raise RouteFileError(f"{path}: route has no usable frames")
     # the route length and "in about N metres" come only from fixes that could be true
-    gnss, dropped = plausible_track([_stored_fix(r) for r in rows], [r[0] for r in rows])
+    gnss, dropped = plausible_track([fields.stored_fix(r) for r in rows], [r[0] for r in rows])
     if dropped:
         log.warning("%s: %d stored GNSS fix(es) malformed or impossible (out of range or an "
                     "impossible move); not used for distances", path, dropped)
@@ -352,10 +284,10 @@ def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route
         manifest_sha256=meta["manifest_sha256"],
         codes=codes,
         timestamps=np.array([r[0] for r in rows], dtype=np.float64),
-        landmarks=_landmarks(lms, len(codes), path),
+        landmarks=fields.landmarks(lms, len(codes), path),
         gnss=gnss,
-        mean=_stat(stats, "mean", dim, path),
-        std=_stat(stats, "std", dim, path),
+        mean=fields.stored_stat(stats, "mean", dim, path),
+        std=fields.stored_stat(stats, "std", dim, path),
         index=_index(stats, len(codes), dim),
         camera=str(meta.get("camera", "")),
         created=str(meta.get("created", "")),
@@ -378,7 +310,7 @@ def route_summary(path: Path) -> dict:
     with _connect(path) as db:
         meta = _meta(db, path)
         try:
-            _bad_timestamp(db, path)
+            fields.bad_timestamp(db, path)
             n, t0, t1 = db.execute("SELECT count(*), min(timestamp), max(timestamp) FROM frames").fetchone()
             n_gnss = db.execute("SELECT count(*) FROM frames WHERE lat IS NOT NULL").fetchone()[0]
             lms = db.execute("SELECT frame_index, kind, label FROM landmarks ORDER BY frame_index").fetchall()
@@ -390,5 +322,5 @@ def route_summary(path: Path) -> dict:
         "complete": meta.get("complete") == "1", "frames": n,
         "duration_s": round((t1 - t0), 2) if n else 0.0, "frames_with_gnss": n_gnss,
         "landmarks": [{"frame": lm.frame_index, "kind": lm.kind, "label": lm.label}
-                      for lm in _landmarks(lms, n, path)],
+                      for lm in fields.landmarks(lms, n, path)],
     }
