@@ -34,10 +34,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def resolve_route(session: Path, manifest: dict, override: Path | None) -> Path:
-    """The route the live run navigated: ``--route``, else the manifest's absolute
-    ``route_file``, else ``route_file_relative`` to the session folder (session and
-    routes moved together), else the name as typed (older sessions, from the working
-    folder), else a file of that name inside the session folder."""
+    """The route the live run navigated: ``--route``, else the manifest's ``route_file``
+    (absolute; older sessions hold it as typed, relative to the live run's working
+    folder), else ``route_file_relative`` to the session folder (session and routes
+    moved together), else a file of that name inside the session folder."""
     if override is not None:
         return override
     mpath = session / "manifest.json"
