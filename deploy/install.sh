@@ -90,10 +90,8 @@ if [ -f "$PREFIX/models/manifest.json" ] \
     [ -f "$ETC/intoer.env" ] && sed -i "\|^INTOER_MODEL_DIR=$PREFIX/models\$|d" "$ETC/intoer.env"
 fi
 
-echo "== OAK-D udev rule"
-cat > /etc/udev/rules.d/80-movidius.rules <<'RULE'
-SUBSYSTEM=="usb", ATTRS{idVendor}=="03e7", MODE="0666"
-RULE
+echo "== OAK-D udev rule (camera for the intoer group only)"
+install -m 0644 "$SRC/deploy/80-movidius.rules" /etc/udev/rules.d/80-movidius.rules
 udevadm control --reload-rules
 udevadm trigger || true
 

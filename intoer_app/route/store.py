@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import sqlite3
 import time
 from datetime import datetime, timezone
@@ -18,7 +19,12 @@ import numpy as np
 
 from intoer_app.capture.frame import GnssFix
 from intoer_app.errors import RouteFileError
-from intoer_app.route.model import Landmark, Route
+from intoer_app.gnss.plausible import plausible_track
+from intoer_app.private import open_private, private_dir
+from intoer_app.route import fields
+from intoer_app.route.model import Route
+
+log = logging.getLogger(__name__)
 
 SCHEMA_VERSION = 1
 
@@ -54,7 +60,14 @@ class RouteWriter:
         self.path = Path(path)
         if self.path.exists():
             raise RouteFileError(f"{self.path}: route file already exists (choose another name)")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            private_dir(self.path.parent)
+            # created 0600 before SQLite opens it: SQLite gives -wal and -shm the same mode
+            open_private(self.path, "wb", exclusive=True).close()
+        except FileExistsError:
+            raise RouteFileError(f"{self.path}: route file already exists (choose another name)") from None
+        except OSError as exc:
+            raise RouteFileError(f"{self.path}: cannot create the route file ({exc.strerror})") from None
         self.dim = dim
         self._db = sqlite3.connect(self.path, check_same_thread=False)
         self._db.execute("PRAGMA journal_mode=WAL")
@@ -168,15 +181,18 @@ def _two_pass_stats(n: int, rows) -> tuple[np.ndarray, np.ndarray]:
     return mean.astype(np.float32), np.sqrt(sq / n).astype(np.float32)
 
 
-def finish_route(path: Path, decode) -> None:
+def finish_route(path: Path, decode, expected_manifest_sha256: str | None = None) -> None:
     """Compute and store what matching needs before its first frame -- the route's
     descriptor mean/std, and the matcher's index (``match.route_vectors.RouteIndex``) --
     and mark the route complete. Streams: nothing of the size of the route is held as
-    floats."""
+    floats. ``expected_manifest_sha256``: the model of ``decode``; a route recorded with
+    another model is refused (its statistics would be computed with the wrong decoding)."""
     from intoer_app.match.route_vectors import CodeMap, RouteVectors
 
     with _connect(path) as db:
-        dim = int(_meta(db, path)["dim"])
+        meta = _meta(db, path)
+        _check_model(path, meta, expected_manifest_sha256)
+        dim = fields.descriptor_dim(meta, path)
         codes = _codes(db, dim, path)
         if len(codes) < 2:
             raise RouteFileError(f"{path}: route has {len(codes)} frames; at least 2 are needed")
@@ -208,7 +224,18 @@ def _meta(db: sqlite3.Connection, path: Path) -> dict[str, str]:
     if meta.get("schema_version") != str(SCHEMA_VERSION):
         raise RouteFileError(f"{path}: route schema version {meta.get('schema_version')!r}, "
                              f"this app reads {SCHEMA_VERSION}")
+    if not isinstance(meta.get("manifest_sha256"), str) or not meta["manifest_sha256"]:
+        raise RouteFileError(f"{path}: meta 'manifest_sha256' is missing (not a route file "
+                             "written by intoer record)")
     return meta
+
+
+def _check_model(path: Path, meta: dict, expected: str | None) -> None:
+    if expected and meta["manifest_sha256"] != expected:
+        raise RouteFileError(
+            f"{path}: route was recorded with another model (manifest "
+            f"{meta['manifest_sha256'][:12]}, this app uses {expected[:12]}); "
+            "record the route again")
 
 
 def _codes(db: sqlite3.Connection, dim: int, path: Path) -> np.ndarray:
@@ -216,6 +243,9 @@ def _codes(db: sqlite3.Connection, dim: int, path: Path) -> np.ndarray:
         rows = db.execute("SELECT descriptor FROM frames ORDER BY idx").fetchall()
     except sqlite3.DatabaseError as exc:
         raise RouteFileError(f"{path}: frames unreadable, file truncated or corrupt ({exc})") from None
+    bad = next((i for i, r in enumerate(rows) if not isinstance(r[0], bytes)), None)
+    if bad is not None:
+        raise RouteFileError(f"{path}: frames.descriptor of frame {bad} is not binary (corrupt file)")
     if any(len(r[0]) != dim for r in rows):
         raise RouteFileError(f"{path}: a stored descriptor is not {dim} bytes (corrupt file)")
     return np.frombuffer(b"".join(r[0] for r in rows), dtype=np.uint8).reshape(len(rows), dim)
@@ -226,17 +256,15 @@ def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route
     path = Path(path)
     with _connect(path) as db:
         meta = _meta(db, path)
-        if expected_manifest_sha256 and meta.get("manifest_sha256") != expected_manifest_sha256:
-            raise RouteFileError(
-                f"{path}: route was recorded with another model (manifest "
-                f"{meta.get('manifest_sha256', '?')[:12]}, this app uses {expected_manifest_sha256[:12]}); "
-                "record the route again")
+        _check_model(path, meta, expected_manifest_sha256)
         if meta.get("complete") != "1":
             raise RouteFileError(f"{path}: route recording was not finished "
                                  "(run `intoer route finish` to complete it)")
-        dim = int(meta["dim"])
+        dim = fields.descriptor_dim(meta, path)
+        extra = fields.extra_meta(meta, path)
         codes = _codes(db, dim, path)
         try:
+            fields.bad_timestamp(db, path)
             rows = db.execute("SELECT timestamp, lat, lon, fix_quality, satellites, hdop "
                               "FROM frames ORDER BY idx").fetchall()
             lms = db.execute("SELECT frame_index, kind, label FROM landmarks "
@@ -246,21 +274,24 @@ def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route
             raise RouteFileError(f"{path}: file truncated or corrupt ({exc})") from None
     if len(codes) < 2 or "mean" not in stats:
         raise RouteFileError(f"{path}: route has no usable frames")
-    gnss = [GnssFix(lat, lon, q or 0, s or 0, h) if lat is not None else None
-            for _, lat, lon, q, s, h in rows]
+    # the route length and "in about N metres" come only from fixes that could be true
+    gnss, dropped = plausible_track([fields.stored_fix(r) for r in rows], [r[0] for r in rows])
+    if dropped:
+        log.warning("%s: %d stored GNSS fix(es) malformed or impossible (out of range or an "
+                    "impossible move); not used for distances", path, dropped)
     return Route(
-        name=meta.get("name", path.stem),
+        name=str(meta.get("name", path.stem)),
         manifest_sha256=meta["manifest_sha256"],
         codes=codes,
         timestamps=np.array([r[0] for r in rows], dtype=np.float64),
-        landmarks=[Landmark(int(i), k, lab) for i, k, lab in lms],
+        landmarks=fields.landmarks(lms, len(codes), path),
         gnss=gnss,
-        mean=np.frombuffer(stats["mean"], dtype=np.float32).copy(),
-        std=np.frombuffer(stats["std"], dtype=np.float32).copy(),
+        mean=fields.stored_stat(stats, "mean", dim, path),
+        std=fields.stored_stat(stats, "std", dim, path),
         index=_index(stats, len(codes), dim),
-        camera=meta.get("camera", ""),
-        created=meta.get("created", ""),
-        meta=json.loads(meta.get("extra", "{}")),
+        camera=str(meta.get("camera", "")),
+        created=str(meta.get("created", "")),
+        meta=extra,
     )
 
 
@@ -268,7 +299,10 @@ def _index(stats: dict[str, bytes], n: int, dim: int):
     """The stored matcher index, None for a file finished before it existed."""
     from intoer_app.match.route_vectors import RouteIndex
 
-    return RouteIndex.from_blobs(stats, n, dim)
+    try:
+        return RouteIndex.from_blobs(stats, n, dim)
+    except (AttributeError, TypeError, UnicodeDecodeError):  # a blob stored as text
+        return None
 
 
 def route_summary(path: Path) -> dict:
@@ -276,6 +310,7 @@ def route_summary(path: Path) -> dict:
     with _connect(path) as db:
         meta = _meta(db, path)
         try:
+            fields.bad_timestamp(db, path)
             n, t0, t1 = db.execute("SELECT count(*), min(timestamp), max(timestamp) FROM frames").fetchone()
             n_gnss = db.execute("SELECT count(*) FROM frames WHERE lat IS NOT NULL").fetchone()[0]
             lms = db.execute("SELECT frame_index, kind, label FROM landmarks ORDER BY frame_index").fetchall()
@@ -286,5 +321,6 @@ def route_summary(path: Path) -> dict:
         "camera": meta.get("camera"), "model_manifest_sha256": meta.get("manifest_sha256"),
         "complete": meta.get("complete") == "1", "frames": n,
         "duration_s": round((t1 - t0), 2) if n else 0.0, "frames_with_gnss": n_gnss,
-        "landmarks": [{"frame": i, "kind": k, "label": lab} for i, k, lab in lms],
+        "landmarks": [{"frame": lm.frame_index, "kind": lm.kind, "label": lm.label}
+                      for lm in fields.landmarks(lms, n, path)],
     }

@@ -19,6 +19,7 @@ from typing import Protocol
 
 import numpy as np
 
+from intoer_app.private import open_private, private_dir
 from intoer_app.speak.wavio import write_wav
 
 log = logging.getLogger(__name__)
@@ -71,14 +72,14 @@ class WavTimelineSink:
         self.entries: list[TimelineEntry] = []
         self.origin_s: float | None = None
         self._wav = None
+        self._wav_fh = None
         self._written = 0  # samples written so far
         self._pending: list = []  # [start_sample, samples] of the latest sound
         self._closed = False
 
     @classmethod
     def in_dir(cls, directory: str | Path, sample_rate: int = 22050) -> "WavTimelineSink":
-        d = Path(directory)
-        d.mkdir(parents=True, exist_ok=True)
+        d = private_dir(Path(directory))
         return cls(d / "cues.wav", d / "timeline.csv", sample_rate)
 
     def _sample(self, t_s: float) -> int:
@@ -106,20 +107,24 @@ class WavTimelineSink:
     def record(self, entry: TimelineEntry) -> None:
         self.entries.append(entry)
 
-    def _flush(self, until: int | None = None) -> None:
-        """Write the latest sound (cut where the next one starts) after the silence."""
+    def _open_wav(self) -> None:
         import wave
 
+        private_dir(self.wav_path.parent)  # what was said, and when, is the wearer's only
+        self._wav_fh = open_private(self.wav_path, "wb")
+        self._wav = wave.open(self._wav_fh, "wb")
+        self._wav.setnchannels(1)
+        self._wav.setsampwidth(2)
+        self._wav.setframerate(int(self.sample_rate))
+
+    def _flush(self, until: int | None = None) -> None:
+        """Write the latest sound (cut where the next one starts) after the silence."""
         start, x = self._pending
         self._pending = []
         if until is not None:
             x = x[:max(0, until - start)]
         if self._wav is None:
-            self.wav_path.parent.mkdir(parents=True, exist_ok=True)
-            self._wav = wave.open(str(self.wav_path), "wb")
-            self._wav.setnchannels(1)
-            self._wav.setsampwidth(2)
-            self._wav.setframerate(int(self.sample_rate))
+            self._open_wav()
         gap = start - self._written
         while gap > 0:
             n = min(gap, 1 << 20)
@@ -135,15 +140,16 @@ class WavTimelineSink:
         if self._pending:
             self._flush()
         if self._wav is None:
-            write_wav(self.wav_path, np.zeros(0, np.int16), self.sample_rate)
-        else:
-            self._wav.close()
+            self._open_wav()
+        self._wav.close()
+        self._wav_fh.close()
         write_timeline(self.csv_path, self.entries)
 
 
 def write_timeline(path: str | Path, entries: list[TimelineEntry]) -> None:
-    """``timeline.csv``: one row per cue decision, in time order."""
-    with Path(path).open("w", newline="", encoding="utf-8") as fh:
+    """``timeline.csv``: one row per cue decision, in time order, owner-only (what was
+    said, and when, is the wearer's only)."""
+    with open_private(Path(path), "w", newline="", encoding="utf-8") as fh:
         w = csv.DictWriter(fh, fieldnames=TIMELINE_COLUMNS)
         w.writeheader()
         for e in sorted(entries, key=lambda e: e.time_s):
