@@ -38,6 +38,11 @@ class _Printer:
             self.engine.say(cue)
 
 
+def audio_mode(args: argparse.Namespace) -> str:
+    """device | wav | none, from ``--audio`` / ``--wav-out``."""
+    return args.audio or ("wav" if args.wav_out else "device")
+
+
 def audio_settings(table: dict, source: str = "settings") -> AudioSettings:
     return build(AudioSettings, "audio", table, source=source)
 
@@ -49,7 +54,7 @@ def open_audio(args: argparse.Namespace, table: dict) -> Iterator[_Printer]:
     from intoer_app.speak.sinks import WavTimelineSink
 
     settings = audio_settings(table, str(getattr(args, "config", None) or "settings"))
-    mode = args.audio or ("wav" if args.wav_out else "device")
+    mode = audio_mode(args)
     engine = None
     if mode == "wav":
         out = args.wav_out or Path("out")

@@ -8,14 +8,20 @@ live cameras, ``--realtime``, ``--session-out`` and ``--buttons`` go through the
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import signal
+import threading
 from pathlib import Path
+from typing import TYPE_CHECKING, Iterator
 
 from intoer_app.config import build
 from intoer_app.gnss.reader import GnssCamera, GnssReader, GnssSettings
 from intoer_app.inputs.sources import ButtonSettings, open_buttons
 from intoer_app.nav.realtime import RealtimeLoop, RealtimeSettings
+
+if TYPE_CHECKING:
+    from intoer_app.speak.alarm import FailureSpeaker
 
 log = logging.getLogger(__name__)
 
@@ -34,9 +40,102 @@ def add_live_flags(p: argparse.ArgumentParser) -> None:
                    help="save everything seen (frames, GNSS, presses, cues) to this session folder")
 
 
+def is_live(spec: str) -> bool:
+    """A camera spec (or camera name) of a live backend."""
+    return str(spec).split(":", 1)[0] in LIVE_KINDS
+
+
 def wants_realtime(args: argparse.Namespace, camera) -> bool:
-    live = camera.name.split(":", 1)[0] in LIVE_KINDS
-    return bool(live or args.realtime or args.session_out or args.buttons or args.gnss)
+    return bool(is_live(camera.name) or args.realtime or args.session_out or args.buttons
+                or args.gnss)
+
+
+@contextlib.contextmanager
+def failures_said_aloud(args: argparse.Namespace, *, activity: str, mode: str,
+                        wav_dir: Path | None = None) -> Iterator["FailureSpeaker"]:
+    """Any error that ends the command is said aloud (earcon + what to do) before it
+    propagates to the one-line error and the exit status; a requested stop (Ctrl-C) is
+    not. Inside, ``speaker.announce(exc, say=...)`` says it through an engine that is
+    already open (the walk's own); it is then not said twice."""
+    from intoer_app.speak.alarm import FailureSpeaker
+
+    speaker = FailureSpeaker(activity=activity, mode=mode, settings=_audio_settings_or_default(args),
+                             wav_dir=wav_dir)
+    try:
+        yield speaker
+    except Exception as exc:
+        try:
+            speaker.announce(exc)
+        except Exception:  # noqa: BLE001 - the original error is what the user must see
+            log.exception("could not say the failure aloud")
+        raise
+
+
+def _audio_settings_or_default(args: argparse.Namespace):
+    """The [audio] settings if the settings file can be read, else the defaults: a
+    broken settings file must not also silence the sentence that reports it."""
+    from intoer_app.commands.audio import audio_settings
+    from intoer_app.commands.common import settings_table
+    from intoer_app.errors import IntoerError
+    from intoer_app.speak.settings import AudioSettings
+
+    try:
+        return audio_settings(settings_table(args), str(getattr(args, "config", None) or "settings"))
+    except IntoerError:
+        return AudioSettings()
+
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
+class StopOnSignal:
+    """SIGINT, SIGTERM and SIGHUP (Ctrl-C, ``systemctl stop``, an SSH drop) all end a
+    recording the same way: the frame being read is kept, then the frames end and the
+    route is finished as at the end of the source. A second Ctrl-C raises
+    KeyboardInterrupt (the recorder still keeps what was stored); repeated SIGTERM/SIGHUP
+    are ignored while the route is finished (systemd's SIGKILL after TimeoutStopSec
+    remains, and the next start finishes what it left)."""
+
+    def __init__(self, camera=None) -> None:
+        self.camera = camera
+        self.received: int | None = None
+        self._previous: dict[int, object] = {}
+
+    def __enter__(self) -> "StopOnSignal":
+        if threading.current_thread() is threading.main_thread():
+            for sig in STOP_SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous = {}
+
+    def _handle(self, signum, _frame) -> None:
+        if self.received is not None:
+            if signum == signal.SIGINT:
+                raise KeyboardInterrupt
+            log.warning("signal %s ignored: the recording is being finished",
+                        signal.Signals(signum).name)
+            return
+        self.received = signum
+        log.info("%s: finishing the recording", signal.Signals(signum).name)
+        stop = getattr(self.camera, "stop", None)
+        if stop is not None:  # a live camera waiting to reconnect returns at once
+            stop()
+
+    def frames(self, frames):
+        """``frames`` until a stop signal arrives (the frame read when it came is kept)."""
+        try:
+            for frame in frames:
+                yield frame
+                if self.received is not None:
+                    return
+        finally:
+            close = getattr(frames, "close", None)
+            if close is not None:
+                close()  # closes the camera now, not at garbage collection
 
 
 def open_gnss(port: str | None, table: dict, source: str) -> GnssReader | None:
@@ -71,13 +170,17 @@ def run_live(args: argparse.Namespace, table: dict, camera, pipe, say, *, kind: 
                                 model_sha256=pipe.embedder.manifest_sha256, settings=settings)
     loop = RealtimeLoop(camera, pipe.core, say=say, buttons=buttons, session=session,
                         max_fps=rt.max_fps, stats_every_s=rt.stats_every_s)
-    previous = signal.signal(signal.SIGTERM, lambda *_: loop.stop())
+    # SIGTERM (systemctl stop) and SIGHUP (an SSH drop) end the walk as cleanly as
+    # Ctrl-C: the session is closed with its summary.
+    previous = {sig: signal.signal(sig, lambda *_: loop.stop())
+                for sig in (signal.SIGTERM, signal.SIGHUP)}
     stats = None
     try:
         stats = loop.run()
         return stats.summary()
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
         if session is not None:
             session.close(stats.summary() if stats is not None else None)
         if buttons is not None:

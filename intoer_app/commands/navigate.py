@@ -9,15 +9,16 @@ import logging
 from pathlib import Path
 
 from intoer_app.capture.camera import frames, open_camera
-from intoer_app.commands.live import add_live_flags, run_live, wants_realtime
+from intoer_app.commands.live import (add_live_flags, failures_said_aloud, run_live,
+                                      wants_realtime)
 from intoer_app.commands.common import (add_camera_flags, add_config_flag, add_match_flags,
                                         add_model_flag, camera_options, match_params,
                                         policy_settings, settings_table)
-from intoer_app.errors import CaptureError
+from intoer_app.embed.embedder import Embedder
 from intoer_app.nav.assemble import build_pipeline
 from intoer_app.nav.walk import WalkLog, run_walk
-from intoer_app.speak.cue import Cue, CueKind, Priority
-from intoer_app.commands.audio import add_audio_flags, open_audio
+from intoer_app.route.recovery import finish_interrupted
+from intoer_app.commands.audio import add_audio_flags, audio_mode, open_audio
 
 log = logging.getLogger(__name__)
 
@@ -39,10 +40,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # The wearer cannot read the log: whatever stops navigation is said aloud, through
+    # the walk's own audio once it is open, before that through a short-lived one.
+    with failures_said_aloud(args, activity="Navigation", mode=audio_mode(args),
+                             wav_dir=args.wav_out) as alarm:
+        return _navigate(args, alarm)
+
+
+def _navigate(args: argparse.Namespace, alarm) -> int:
     table = settings_table(args)
     params, policy = match_params(args, table), policy_settings(args, table)
-    pipe = build_pipeline(args.route, model_dir=args.model_dir, matcher=args.matcher,
-                          params=params, policy=policy)
+    embedder = Embedder(args.model_dir)
+    finish_interrupted(args.route, embedder)  # a recording killed before it was finished
+    pipe = build_pipeline(args.route, matcher=args.matcher, params=params, policy=policy,
+                          embedder=embedder)
     camera = open_camera(args.camera, **camera_options(args, table))
     if wants_realtime(args, camera):
         settings = {"matcher": args.matcher, "match": dataclasses.asdict(params),
@@ -52,15 +63,17 @@ def run(args: argparse.Namespace) -> int:
             try:
                 summary = run_live(args, table, camera, pipe, audio.say, kind="navigate",
                                    route_file=args.route, settings=settings)
-            except CaptureError:
-                # The wearer cannot read the log: say why navigation did not start.
-                audio.say(Cue(CueKind.CAMERA_LOST, "Camera not found. Check the cable.",
-                              Priority.URGENT, earcon="camera_lost"))
+            except Exception as exc:
+                alarm.announce(exc, say=audio.say)
                 raise
         print(json.dumps(summary))
         return 0
     with open_audio(args, table) as audio:
-        walk = run_walk(frames(camera), pipe.core, say=audio.say)
+        try:
+            walk = run_walk(frames(camera), pipe.core, say=audio.say)
+        except Exception as exc:
+            alarm.announce(exc, say=audio.say)
+            raise
     if args.positions:
         write_positions(walk, args.positions)
     print(json.dumps(summarize(walk)))

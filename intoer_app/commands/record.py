@@ -5,14 +5,20 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import logging
+import signal
 from pathlib import Path
 
 from intoer_app.capture.camera import frames, open_camera
 from intoer_app.commands.common import (add_camera_flags, add_config_flag, add_model_flag,
                                         camera_options, settings_table)
 from intoer_app.embed.embedder import Embedder
+from intoer_app.commands.live import StopOnSignal, failures_said_aloud, is_live
 from intoer_app.route.landmarks import read_landmarks
 from intoer_app.route.recorder import record_route
+from intoer_app.route.recovery import clear_for_recording
+
+log = logging.getLogger(__name__)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -36,19 +42,41 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # Someone recording with a live camera or a landmark button may not see a screen:
+    # a failure is said through the sound device; a desktop replay only prints it.
+    heard = is_live(args.camera) or bool(args.buttons)
+    with failures_said_aloud(args, activity="Recording", mode="device" if heard else "none"):
+        return _record(args)
+
+
+def _record(args: argparse.Namespace) -> int:
     table = settings_table(args)
     embedder = Embedder(args.model_dir)
     landmarks = read_landmarks(args.landmarks) if args.landmarks else []
+    clear_for_recording(args.out, embedder)  # what a recording killed early left there
     camera = open_camera(args.camera, **camera_options(args, table))
-    with contextlib.ExitStack() as stack:
+    with contextlib.ExitStack() as stack, StopOnSignal() as stop:
         source, on_frame, marked = _live_inputs(args, table, camera, embedder, stack)
-        summary = record_route(_then(frames(source), marked), embedder, args.out,
+        stop.camera = source
+        summary = record_route(_then(stop.frames(frames(source)), marked), embedder, args.out,
                                camera=camera.name, landmarks=_chain(landmarks, marked),
                                name=args.name, on_frame=on_frame,
                                extra_meta={"frame_spacing_m": args.frame_spacing_m}
                                if args.frame_spacing_m else None)
-    print(json.dumps(summary))
+    if stop.received is not None:
+        log.info("recording ended by %s after %d frames; route finished",
+                 signal.Signals(stop.received).name, summary["frames"])
+    _print_summary(summary)
     return 0
+
+
+def _print_summary(summary: dict) -> None:
+    """The summary line; after an SSH drop (SIGHUP) there is no terminal left to print
+    to, and the route is already safe, so that is not an error."""
+    try:
+        print(json.dumps(summary), flush=True)
+    except OSError:
+        pass
 
 
 def _live_inputs(args, table, camera, embedder, stack: contextlib.ExitStack):

@@ -10,7 +10,10 @@ Protocol over a ``multiprocessing`` pipe: the worker first sends
 ``(req_id, ok, payload)``. ``op`` is ``"render"`` (payload: ``(sample_rate, pcm_bytes,
 backend, note)`` or an error string; ``note`` says why pyttsx3 was not used),
 ``"sleep"`` (diagnostic: sleeps ``arg`` seconds, used to prove the watchdog replaces a
-worker that stops answering) or ``"ping"``. ``None`` ends it.
+worker that stops answering), ``"fail_next"`` (diagnostic: ``arg = (how, seconds)``, the
+next render stalls ``seconds`` (how ``"stall"``) or the process exits without answering
+(how ``"die"``), to prove the utterance is rendered again by the replacement) or
+``"ping"``. ``None`` ends it.
 """
 
 from __future__ import annotations
@@ -91,6 +94,7 @@ def main(conn, cfg: dict) -> None:
         except Exception:  # noqa: BLE001 - the first render may fail; requests retry
             pass
     conn.send(("ready", True, info))
+    fail_next: tuple[str, float] | None = None
     try:
         while True:
             try:
@@ -105,7 +109,16 @@ def main(conn, cfg: dict) -> None:
             elif op == "sleep":
                 time.sleep(float(arg))
                 conn.send((req_id, True, None))
+            elif op == "fail_next":
+                fail_next = (str(arg[0]), float(arg[1]))
+                conn.send((req_id, True, None))
             elif op == "render":
+                if fail_next is not None:
+                    how, seconds = fail_next
+                    fail_next = None
+                    if how == "die":
+                        os._exit(3)
+                    time.sleep(seconds)
                 errors = []
                 result = None
                 for _ in range(2 if tts is not None else 0):

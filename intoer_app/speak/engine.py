@@ -233,7 +233,9 @@ class AudioEngine:
                 return
             item = min(self._queue, key=lambda q: (-int(q.cue.priority), q.seq))
             self._queue.remove(item)
-            samples, speech = self._render(item.cue)
+            samples, speech = self._render(item.cue, lambda: self._still_current(item))
+            if not self.virtual:  # rendering may have waited for a restarted speech worker
+                now = max(now, self.now())
             if not len(samples):
                 self._log(item, now, 0.0, "dropped", "nothing to play", speech)
                 continue
@@ -258,20 +260,27 @@ class AudioEngine:
             self._log(item, now, 0.0, "dropped", "closing")
         self._queue = []
 
+    def _still_current(self, item: _Item) -> bool:
+        """Worth saying now: not older than its max age (real time; a replay's cues
+        are placed on the virtual clock and never wait for the worker)."""
+        return self.virtual or self.now() - item.arrived <= self._max_age(item.cue)
+
     def _max_age(self, cue: Cue) -> float:
         s = self.settings
         return s.urgent_max_age_s if cue.priority >= Priority.URGENT else s.max_age_s
 
     # ------------------------------------------------------------------ audio
-    def _render(self, cue: Cue) -> tuple[np.ndarray, str]:
-        """Earcon, gap, words; ``speech`` says what produced the words."""
+    def _render(self, cue: Cue, still_current=None) -> tuple[np.ndarray, str]:
+        """Earcon, gap, words; ``speech`` says what produced the words. ``still_current``:
+        may the speech worker render the words again after a restart?"""
         sr = self.settings.sample_rate
         parts: list[np.ndarray] = []
         if cue.earcon:
             parts.append(self._earcons.get(cue.earcon, np.zeros(0, np.int16)))
         speech = "none"
         if cue.text.strip():
-            words = self.speech.render(cue.text) if self.speech is not None else None
+            words = self.speech.render(cue.text, still_current) \
+                if self.speech is not None else None
             if words is not None:
                 if parts:
                     parts.append(np.zeros(int(self.settings.earcon_gap_s * sr), np.int16))

@@ -13,9 +13,10 @@ import logging
 import shutil
 import subprocess
 import tempfile
+import time
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -121,28 +122,41 @@ class DeviceSink:
     """Plays through ``aplay`` (one killable subprocess per sound).
 
     Without a working device (no ``aplay``, no ALSA card, aplay failing) it falls back
-    to a ``WavTimelineSink`` in ``fallback_dir`` and says so once, so a headless run
-    still leaves a record of what would have been heard.
+    to a ``WavTimelineSink`` in ``fallback_dir`` and says so, so a headless run still
+    leaves a record of what would have been heard. While falling back it probes the
+    device again before a sound, at most every ``reprobe_s`` seconds, and plays through
+    it as soon as it answers: earphones plugged in during the walk are used. ``probe``
+    (returns None when the device works, else why not) defaults to a short silent
+    ``aplay``; tests without a sound card pass their own.
     """
 
     def __init__(self, fallback_dir: str | Path | None = None, device: str | None = None,
-                 aplay: str = "aplay", sample_rate: int = 22050) -> None:
+                 aplay: str = "aplay", sample_rate: int = 22050, *,
+                 probe: Callable[[], str | None] | None = None, reprobe_s: float = 2.0,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.sample_rate = sample_rate
         self.device = device
         self.aplay = shutil.which(aplay)
         self.fallback_dir = Path(fallback_dir) if fallback_dir else \
             Path(tempfile.gettempdir()) / "intoer-audio"
-        self._fallback: WavTimelineSink | None = None
+        self._wav: WavTimelineSink | None = None  # kept once made: holds every fallback cue
+        self._falling_back = False
         self._proc: subprocess.Popen | None = None
         self._tmp = Path(tempfile.mkdtemp(prefix="intoer-play-"))
         self._n = 0
-        problem = self._probe()
+        self._probe_fn = probe or self._probe
+        self.reprobe_s = reprobe_s
+        self._clock = clock
+        self._probed_at = clock()
+        self.recoveries = 0
+        problem = self._probe_fn()
         if problem:
             self._fall_back(problem)
 
     @property
     def fallback(self) -> WavTimelineSink | None:
-        return self._fallback
+        """The WAV being written instead of the device; None while the device plays."""
+        return self._wav if self._falling_back else None
 
     def _cmd(self, path: str) -> list[str]:
         cmd = [self.aplay, "-q"]
@@ -165,19 +179,35 @@ class DeviceSink:
         return None
 
     def _fall_back(self, problem: str) -> None:
-        self._fallback = WavTimelineSink.in_dir(self.fallback_dir, self.sample_rate)
-        log.warning("no audio device (%s); writing cues to %s instead", problem,
-                    self._fallback.wav_path)
+        if self._wav is None:
+            self._wav = WavTimelineSink.in_dir(self.fallback_dir, self.sample_rate)
+        self._falling_back = True
+        self._proc = None  # a dead aplay must not count against the device once it is back
+        self._probed_at = self._clock()
+        log.warning("no audio device (%s); writing cues to %s instead (probing again every "
+                    "%.0f s)", problem, self._wav.wav_path, self.reprobe_s)
+
+    def _reprobe(self) -> None:
+        """While falling back: is the device there now? (at most every ``reprobe_s``)"""
+        if self._clock() - self._probed_at < self.reprobe_s:
+            return
+        self._probed_at = self._clock()
+        if self._probe_fn() is None:
+            self._falling_back = False
+            self.recoveries += 1
+            log.warning("audio device answers again; speaking through it")
 
     def play(self, samples: np.ndarray, start_s: float) -> None:
-        if self._fallback is not None:
-            self._fallback.play(samples, start_s)
+        if self._falling_back:
+            self._reprobe()
+        if self.fallback is not None:
+            self.fallback.play(samples, start_s)
             return
         prev = self._proc
         if prev is not None and prev.poll() not in (None, 0):
             err = (prev.stderr.read() if prev.stderr else b"").decode(errors="replace").strip()
             self._fall_back(f"aplay: {err.splitlines()[-1] if err else prev.returncode}")
-            self._fallback.play(samples, start_s)
+            self.fallback.play(samples, start_s)
             return
         self.stop(start_s)
         self._n += 1
@@ -188,11 +218,11 @@ class DeviceSink:
                                           stderr=subprocess.PIPE)
         except OSError as exc:
             self._fall_back(f"aplay failed to start ({exc})")
-            self._fallback.play(samples, start_s)
+            self.fallback.play(samples, start_s)
 
     def stop(self, at_s: float) -> None:
-        if self._fallback is not None:
-            self._fallback.stop(at_s)
+        if self.fallback is not None:
+            self.fallback.stop(at_s)
             return
         if self._proc is not None and self._proc.poll() is None:
             self._proc.kill()
@@ -200,14 +230,14 @@ class DeviceSink:
         self._proc = None
 
     def record(self, entry: TimelineEntry) -> None:
-        if self._fallback is not None:
-            self._fallback.record(entry)
+        if self.fallback is not None:
+            self.fallback.record(entry)
         else:
             log.debug("cue %s", entry)
 
     def close(self) -> None:
         if self._proc is not None and self._proc.poll() is None:
             self._proc.wait(10)
-        if self._fallback is not None:
-            self._fallback.close()
+        if self._wav is not None:  # also when the device came back: what went there
+            self._wav.close()
         shutil.rmtree(self._tmp, ignore_errors=True)

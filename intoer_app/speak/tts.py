@@ -6,7 +6,9 @@ has a history of silently writing nothing (#142). So synthesis runs in its own
 ``multiprocessing`` (spawn) process that renders text to a WAV with pyttsx3's
 ``save_to_file`` on the espeak(-ng) driver and sends the samples back. If the worker
 does not answer within ``timeout_s`` it is killed and a fresh one started; if pyttsx3
-fails for an utterance, backend ``auto`` renders it with ``espeak-ng -w`` instead. When
+fails for an utterance, backend ``auto`` renders it with ``espeak-ng -w`` instead. The
+utterance a hung or dead worker held is rendered again by its replacement, once, if the
+caller says it is still current (a cue that became old news meanwhile is not). When
 speech fails entirely ``render`` returns None and the arbiter still plays the earcon.
 """
 
@@ -17,6 +19,7 @@ import logging
 import multiprocessing as mp
 import threading
 from dataclasses import asdict, dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -55,6 +58,7 @@ class SpeechWorker:
         self._lock = threading.Lock()
         self._cache: dict[str, Speech] = {}
         self.restarts = 0
+        self.respoken = 0  # utterances rendered again after their worker was replaced
         self.backend_info = "not started"
         self._warned: set[str] = set()
 
@@ -147,15 +151,35 @@ class SpeechWorker:
             ok, _ = self._request("sleep", float(seconds), self.settings.timeout_s)
             return ok
 
-    def render(self, text: str) -> Speech | None:
-        """Speech for ``text``, or None when speech failed (the caller plays earcons)."""
+    def fail_next_render(self, how: str, seconds: float = 0.0) -> bool:
+        """Diagnostic: the worker will ``"stall"`` (sleep ``seconds``) or ``"die"`` on the
+        next render, as a hung or crashed synthesizer does (the tests prove with a real
+        process that the utterance it held is still spoken)."""
+        with self._lock:
+            ok, _ = self._request("fail_next", (how, float(seconds)), self.settings.timeout_s)
+            return ok
+
+    def render(self, text: str, still_current: Callable[[], bool] | None = None
+               ) -> Speech | None:
+        """Speech for ``text``, or None when speech failed (the caller plays earcons).
+
+        When the worker had to be replaced during the request, the new one renders
+        ``text`` once more if ``still_current()`` (default: yes) -- otherwise the cue it
+        held would be lost to the restart, and progress cues have no earcon to fall
+        back on."""
         text = " ".join(str(text).split())
         if not text:  # pyttsx3/espeak crash on empty input (pyttsx3 #140)
             return None
         with self._lock:
             if text in self._cache:
                 return self._cache[text]
+            restarts = self.restarts
             ok, payload = self._request("render", text, self.settings.timeout_s)
+            if not ok and self.restarts > restarts and self._conn is not None \
+                    and (still_current is None or still_current()):
+                log.warning("speech worker replaced while rendering %r; rendering it again", text)
+                self.respoken += 1
+                ok, payload = self._request("render", text, self.settings.timeout_s)
             if not ok or payload is None:
                 self._warn_once("render:" + str(payload)[:60],
                                 f"speech failed for {text!r}: {payload}")
