@@ -12,8 +12,8 @@ from pathlib import Path
 from intoer_app.capture.camera import frames, open_camera
 from intoer_app.commands.common import (add_camera_flags, add_config_flag, add_model_flag,
                                         camera_options, settings_table)
-from intoer_app.embed.embedder import Embedder
 from intoer_app.commands.live import StopOnSignal, failures_said_aloud, is_live
+from intoer_app.embed.embedder import Embedder
 from intoer_app.route.landmarks import read_landmarks
 from intoer_app.route.recorder import record_route
 from intoer_app.route.recovery import clear_for_recording
@@ -55,9 +55,9 @@ def _record(args: argparse.Namespace) -> int:
     landmarks = read_landmarks(args.landmarks) if args.landmarks else []
     clear_for_recording(args.out, embedder)  # what a recording killed early left there
     camera = open_camera(args.camera, **camera_options(args, table))
-    with contextlib.ExitStack() as stack, StopOnSignal() as stop:
+    with contextlib.ExitStack() as stack:
         source, on_frame, marked = _live_inputs(args, table, camera, embedder, stack)
-        stop.camera = source
+        stop = stack.enter_context(StopOnSignal(source))
         summary = record_route(_then(stop.frames(frames(source)), marked), embedder, args.out,
                                camera=camera.name, landmarks=_chain(landmarks, marked),
                                name=args.name, on_frame=on_frame,

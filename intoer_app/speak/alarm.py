@@ -146,6 +146,15 @@ def save_state(path: Path, state: AlarmState) -> None:
 
 
 # ---------------------------------------------------------------------- the shell
+def _tell(line: str) -> None:
+    """One line on stderr for a log or a helper; gone with the terminal after an SSH
+    drop, which must not replace the error being reported."""
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
+
+
 class FailureSpeaker:
     """Says a fatal error once per command, honouring the back-off under systemd.
 
@@ -187,10 +196,10 @@ class FailureSpeaker:
             save_state(self.state_path, state)
             if not go:
                 wait = self.policy.wait_after(state.times_said) - (self.clock() - state.said_at)
-                print(f"intoer: not said aloud again (said {state.times_said} time(s); "
-                      f"next time after {wait:.0f} s more)", file=sys.stderr)
+                _tell(f"intoer: not said aloud again (said {state.times_said} time(s); "
+                      f"next time after {wait:.0f} s more)")
                 return False
-        print(f"intoer: said aloud: {cue.text}", file=sys.stderr)
+        _tell(f"intoer: said aloud: {cue.text}")
         if say is not None:
             say(cue)
         else:
