@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 
 from conftest import dataset
+from intoer_app.route.recovery import unfinished_frames
 from intoer_app.route.store import RouteWriter, route_summary
 
 REPO = Path(__file__).resolve().parents[1]
@@ -81,15 +82,17 @@ def test_stop_signal_finishes_the_route_with_every_frame(tmp_path, sig):
 def test_kill_in_the_first_second_does_not_block_the_name(tmp_path):
     ref = dataset("corridor", "ref")
     route = tmp_path / "r.sqlite"
-    proc = start_record(f"folder:{ref}", route, "--paced", "--fps", "2")
+    # 4 s between frames: nothing is committed before the second frame, so a kill
+    # anywhere in the first seconds leaves a file without frames.
+    proc = start_record(f"folder:{ref}", route, "--paced", "--fps", "0.25")
     try:
         wait_for(route.exists)
         proc.send_signal(signal.SIGKILL)
         proc.communicate(timeout=60)
     finally:
         proc.kill()
-    left = route_summary(route)
-    assert left["frames"] == 0 and left["complete"] is False  # what a kill leaves
+    # What the kill left: an empty file, a schema without meta, or meta and no frames.
+    assert unfinished_frames(route) == 0
     proc = start_record(f"folder:{ref}", route)
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
