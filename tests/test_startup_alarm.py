@@ -30,7 +30,8 @@ REPO = Path(__file__).resolve().parents[1]
 needs_espeak = pytest.mark.skipif(shutil.which("espeak-ng") is None, reason="needs espeak-ng")
 
 
-def intoer(*args: str, env: dict | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
+def intoer(*args: str, env: dict | None = None,
+           timeout: float = 300) -> subprocess.CompletedProcess:
     full = {**os.environ, "PYTHONPATH": str(REPO)}
     full.pop("INVOCATION_ID", None)  # a test run under systemd must not back off by itself
     full.update(env or {})
@@ -82,7 +83,8 @@ def test_backoff_over_an_hour_of_restarts_every_ten_seconds():
     assert max(gaps) <= 600.0 + 12.0 and 6 <= len(said) <= 12  # not 360 times
     # Another failure is news: said at once; so is the same one after a quiet spell.
     assert decide(state, "Navigation cannot start: settings error.", now + 10)[0]
-    assert decide(state, "Camera not found. Check the cable.", now + 10 + Backoff().episode_gap_s + 1)[0]
+    later = now + 10 + Backoff().episode_gap_s + 1
+    assert decide(state, "Camera not found. Check the cable.", later)[0]
 
 
 def test_unreadable_state_and_clock_going_back_say_it(tmp_path):

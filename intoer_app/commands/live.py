@@ -59,8 +59,8 @@ def failures_said_aloud(args: argparse.Namespace, *, activity: str, mode: str,
     already open (the walk's own); it is then not said twice."""
     from intoer_app.speak.alarm import FailureSpeaker
 
-    speaker = FailureSpeaker(activity=activity, mode=mode, settings=_audio_settings_or_default(args),
-                             wav_dir=wav_dir)
+    speaker = FailureSpeaker(activity=activity, mode=mode, wav_dir=wav_dir,
+                             settings=_audio_settings_or_default(args))
     try:
         yield speaker
     except Exception as exc:
@@ -80,7 +80,8 @@ def _audio_settings_or_default(args: argparse.Namespace):
     from intoer_app.speak.settings import AudioSettings
 
     try:
-        return audio_settings(settings_table(args), str(getattr(args, "config", None) or "settings"))
+        return audio_settings(settings_table(args),
+                              str(getattr(args, "config", None) or "settings"))
     except IntoerError:
         return AudioSettings()
 
