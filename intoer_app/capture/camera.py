@@ -30,6 +30,14 @@ class Camera(Protocol):
     def close(self) -> None: ...
 
 
+LIVE_KINDS = ("webcam", "oak", "realsense")
+
+
+def is_live_spec(spec: str) -> bool:
+    """A camera spec (``oak``, ``webcam:0`` ...) of a live backend, before it is opened."""
+    return str(spec).split(":", 1)[0] in LIVE_KINDS
+
+
 def is_live(camera: Camera) -> bool:
     """True for a camera filming now (frames stamped on ``time.monotonic``, the loop's
     clock); False for a replay, whose frames carry their own recorded times and must

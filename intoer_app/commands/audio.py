@@ -51,6 +51,11 @@ def _print_entry(e) -> None:
     print(f"[{e.time_s:8.2f}s] {e.cue:16s} {status:9s} {e.text}", file=sys.stdout, flush=True)
 
 
+def audio_mode(args: argparse.Namespace) -> str:
+    """device | wav | none, from ``--audio`` / ``--wav-out``."""
+    return args.audio or ("wav" if args.wav_out else "device")
+
+
 def audio_settings(table: dict, source: str = "settings") -> AudioSettings:
     return build(AudioSettings, "audio", table, source=source)
 
@@ -62,7 +67,7 @@ def open_audio(args: argparse.Namespace, table: dict) -> Iterator[_Printer]:
     from intoer_app.speak.sinks import WavTimelineSink
 
     settings = audio_settings(table, str(getattr(args, "config", None) or "settings"))
-    mode = args.audio or ("wav" if args.wav_out else "device")
+    mode = audio_mode(args)
     engine = None
     if mode == "wav":
         out = args.wav_out or Path("out")
