@@ -181,6 +181,11 @@ class RealtimeLoop:
         self._started = False
         self._t0 = 0.0
 
+    @property
+    def dropped(self) -> int:
+        """Frames dropped as stale so far (safe to read from any thread)."""
+        return self._slot.dropped
+
     def stop(self) -> None:
         """Ask the loop to finish (e.g. from a SIGTERM handler); safe from any thread."""
         self._stop.set()
