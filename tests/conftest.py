@@ -16,3 +16,30 @@ def dataset(*parts: str) -> Path:
     if not path.exists():
         pytest.skip(f"real dataset not available: {path} is absent (tests read ../shared/datasets)")
     return path
+
+
+def first_frames(src: Path, dst: Path, n: int) -> Path:
+    """A folder ``dst`` of links to the first ``n`` images of ``src`` (a shorter real walk
+    without copying dataset images)."""
+    dst.mkdir()
+    for p in sorted(src.iterdir())[:n]:
+        (dst / p.name).symlink_to(p)
+    return dst
+
+
+def recorded_gp_walk(root: Path, n: int, landmarks: str | None = None) -> tuple[Path, Path]:
+    """The first ``n`` Gardens Point day_left frames recorded with ``intoer record`` into
+    ``root/route.sqlite`` (landmark lines ``frame,kind,label`` if given), and a folder of
+    the first ``n`` day_right frames to walk it: (route file, walk folder)."""
+    from intoer_app.cli import main
+
+    gp = dataset("gardens_point_walking")
+    ref = first_frames(gp / "day_left", root / "ref", n)
+    query = first_frames(gp / "day_right", root / "query", n)
+    route = root / "route.sqlite"
+    extra = []
+    if landmarks:
+        (root / "landmarks.txt").write_text(landmarks)
+        extra = ["--landmarks", str(root / "landmarks.txt")]
+    assert main(["record", "--camera", f"folder:{ref}", *extra, "--out", str(route)]) == 0
+    return route, query

@@ -12,7 +12,7 @@ import shutil
 
 import pytest
 
-from conftest import dataset
+from conftest import recorded_gp_walk
 from intoer_app.cli import main
 from intoer_app.evaluation.heard import heard_stats
 from intoer_app.speak.sinks import read_timeline
@@ -21,24 +21,12 @@ pytestmark = pytest.mark.skipif(shutil.which("espeak-ng") is None, reason="needs
 N = 120
 
 
-def _subset(src, dst, n=N):
-    dst.mkdir()
-    for p in sorted(src.iterdir())[:n]:
-        (dst / p.name).symlink_to(p)
-    return dst
-
 
 @pytest.fixture(scope="module")
 def walked(tmp_path_factory):
-    gp = dataset("gardens_point_walking")
     root = tmp_path_factory.mktemp("pacing")
-    ref = _subset(gp / "day_left", root / "ref")
-    query = _subset(gp / "day_right", root / "query")
-    lm = root / "landmarks.txt"
-    lm.write_text("20,door,main door\n60,crossing,crossing\n100,door,shop door\n")
-    route = root / "route.sqlite"
-    assert main(["record", "--camera", f"folder:{ref}", "--landmarks", str(lm),
-                 "--out", str(route)]) == 0
+    route, query = recorded_gp_walk(
+        root, N, "20,door,main door\n60,crossing,crossing\n100,door,shop door\n")
     return route, query, root
 
 

@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import dataset
+from conftest import recorded_gp_walk
 from intoer_app.cli import main
 from intoer_app.speak.sinks import WavTimelineSink, read_timeline
 from intoer_app.speak.wavio import read_wav
@@ -23,22 +23,11 @@ from intoer_app.speak.wavio import read_wav
 N = 60  # frames of each traverse: enough for progress cues, short enough for CI
 
 
-def _subset(src, dst, n=N):
-    dst.mkdir()
-    for p in sorted(src.iterdir())[:n]:
-        (dst / p.name).symlink_to(p)
-    return dst
-
 
 @pytest.fixture(scope="module")
 def walk(tmp_path_factory):
-    gp = dataset("gardens_point_walking")
     root = tmp_path_factory.mktemp("gp")
-    ref = _subset(gp / "day_left", root / "ref")
-    query = _subset(gp / "day_right", root / "query")
-    route = root / "route.sqlite"
-    assert main(["record", "--camera", f"folder:{ref}", "--out", str(route)]) == 0
-    return route, query, root
+    return (*recorded_gp_walk(root, N), root)
 
 
 def _navigate(route, query, out, *extra):
