@@ -1,25 +1,255 @@
-"""Settings: documented defaults, overridden by a TOML file, overridden by CLI flags.
+"""Settings: one declaration per setting, read by validation, `config defaults` and `config check`.
 
 Each pipeline part owns a settings dataclass (``FlowParams``, ``PolicySettings``,
-``AudioSettings``...); a TOML file has one table per part (``[match]``, ``[policy]``,
-``[audio]``, ``[camera]``). Unknown keys are an error rather than silently ignored, so a
-typo in the device's config cannot quietly change what the user hears.
+``AudioSettings``...) and each of its fields is declared with ``setting(default, doc,
+range...)``: the field's annotation is its type, ``doc`` its one-line description. A TOML
+file has one table per part (``intoer_app/config_tables.py`` lists them); flags override
+single keys. Everything a user can set -- a TOML value or a flag -- goes through
+``check_value`` before any part is built, so a typo, ``"no"`` for ``false``, a ``nan`` or a
+fraction where a frame count is wanted is refused with one line naming the file (or flag),
+the key and the problem, instead of silently changing what the user hears.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
+import math
+import numbers
+import re
 import tomllib
+import types
+import typing
+from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar
 
 from intoer_app.errors import ConfigError
 
 T = TypeVar("T")
 
 
+@dataclass(frozen=True)
+class Setting:
+    """What a setting may be, beyond its type: a closed or open range, choices, a pattern."""
+
+    doc: str
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[Any, ...] = ()
+    pattern: str | None = None  # full match, for strings (and list items)
+    pattern_doc: str = ""  # what the pattern means, for messages
+    min_items: int = 0  # lists
+
+
+def setting(default: Any, doc: str, **limits: Any) -> Any:
+    """A dataclass field whose default, description and limits are its declaration."""
+    return dataclasses.field(default=default, metadata={"setting": Setting(doc, **limits)})
+
+
+@dataclass(frozen=True)
+class Kind:
+    """A setting's type as read from the field annotation."""
+
+    base: type  # bool, int, float or str
+    words: tuple[str, ...] = ()  # strings allowed besides a number (``float | Literal["auto"]``)
+    seq: bool = False  # tuple[base, ...]: a TOML array
+    optional: bool = False  # ``X | None``: unset by default, a TOML value must be an X
+
+
+@dataclass(frozen=True)
+class Declared:
+    """One setting of one table: the unit every check, message and default line is made of."""
+
+    name: str
+    kind: Kind
+    default: Any
+    spec: Setting
+
+
+def kind_of(annotation: Any) -> Kind:
+    """Kind of a resolved annotation (bool, int, float, str, Literal, X | None, tuple[X, ...])."""
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin in (typing.Union, types.UnionType):
+        rest = [a for a in args if a is not type(None)]
+        optional = len(rest) < len(args)
+        words = tuple(w for a in rest if typing.get_origin(a) is Literal for w in typing.get_args(a))
+        numbers_ = [a for a in rest if typing.get_origin(a) is not Literal]
+        if len(numbers_) == 1:
+            inner = kind_of(numbers_[0])
+            return dataclasses.replace(inner, words=inner.words + words, optional=optional)
+        if not numbers_ and words:
+            return Kind(str, optional=optional)
+        raise TypeError(f"unsupported setting type {annotation!r}")
+    if origin is Literal:
+        return Kind(type(args[0]))
+    if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
+        return dataclasses.replace(kind_of(args[0]), seq=True)
+    if annotation in (bool, int, float, str):
+        return Kind(annotation)
+    raise TypeError(f"unsupported setting type {annotation!r}")
+
+
+def _literal_choices(annotation: Any) -> tuple[Any, ...]:
+    """``Literal["a", "b"]`` (alone or with None) -> ("a", "b"); else ()."""
+    if typing.get_origin(annotation) is Literal:
+        return typing.get_args(annotation)
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(annotation) if a is not type(None)]
+        if all(typing.get_origin(a) is Literal for a in args):
+            return tuple(w for a in args for w in typing.get_args(a))
+    return ()
+
+
+@cache
+def declared(cls: type, extra: tuple[tuple[str, Setting], ...] = ()) -> tuple[Declared, ...]:
+    """Every field of settings dataclass ``cls``, with its ``setting`` metadata (or, for a
+    class declared elsewhere, ``extra``). A field with neither is still type-checked."""
+    hints = typing.get_type_hints(cls)
+    more = dict(extra)
+    out = []
+    for f in dataclasses.fields(cls):
+        spec = f.metadata.get("setting") or more.get(f.name) or Setting("(undocumented)")
+        choices = _literal_choices(hints[f.name])
+        if choices and not spec.choices:
+            spec = dataclasses.replace(spec, choices=choices)
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+        out.append(Declared(f.name, kind_of(hints[f.name]), default, spec))
+    return tuple(out)
+
+
+# ---------------------------------------------------------------- checking one value
+
+def _fmt(x: float) -> str:
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e15 else repr(float(x))
+
+
+def describe(d: Declared) -> str:
+    """What ``d`` may be, in words: "a number in [0, 1]", "true or false", ..."""
+    k, s = d.kind, d.spec
+    if k.base is bool:
+        what = "true or false"
+    elif s.choices:
+        what = "one of " + ", ".join(toml_value(c) for c in s.choices)
+    elif k.base is str:
+        what = s.pattern_doc or "a string"
+    else:
+        what = "a whole number" if k.base is int else "a number"
+        lo = None if s.lo is None else f"{'>' if s.lo_open else '>='} {_fmt(s.lo)}"
+        hi = None if s.hi is None else f"{'<' if s.hi_open else '<='} {_fmt(s.hi)}"
+        if lo and hi:
+            what += f" in {'(' if s.lo_open else '['}{_fmt(s.lo)}, {_fmt(s.hi)}{')' if s.hi_open else ']'}"
+        elif lo or hi:
+            what += f" {lo or hi}"
+    if k.words:
+        what += " or " + " or ".join(toml_value(w) for w in k.words)
+    if k.seq:
+        what = (f"a list of at least {s.min_items}" if s.min_items else "a list") + f", each {what}"
+    return what
+
+
+def _check_one(d: Declared, v: Any) -> Any:
+    k, s = d.kind, d.spec
+    if k.words and isinstance(v, str):
+        if v in k.words:
+            return v
+        raise ValueError("")
+    if k.base is bool:
+        if not isinstance(v, bool):
+            raise ValueError("")
+    elif k.base is int:
+        if isinstance(v, bool) or not isinstance(v, numbers.Integral):
+            raise ValueError("")
+        v = int(v)
+    elif k.base is float:
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            raise ValueError("")
+        v = float(v)
+        if not math.isfinite(v):
+            raise ValueError("")
+    elif not isinstance(v, str):
+        raise ValueError("")
+    if s.choices and v not in s.choices:
+        raise ValueError("")
+    if s.pattern is not None and not re.fullmatch(s.pattern, v):
+        raise ValueError("")
+    if k.base in (int, float):
+        if s.lo is not None and (v <= s.lo if s.lo_open else v < s.lo):
+            raise ValueError("")
+        if s.hi is not None and (v >= s.hi if s.hi_open else v > s.hi):
+            raise ValueError("")
+    return v
+
+
+def check_value(d: Declared, v: Any) -> Any:
+    """``v`` normalized (ints for int fields, floats for float fields, tuples for lists),
+    or ``ValueError("must be ...")``. Python's loose readings are refused: a string is not
+    a bool, a bool is not a number, 5.5 is not a frame count, nan and inf are no numbers."""
+    if v is None and d.kind.optional:
+        return None
+    try:
+        if d.kind.seq:
+            if not isinstance(v, (list, tuple)) or len(v) < d.spec.min_items:
+                raise ValueError("")
+            return tuple(_check_one(d, x) for x in v)
+        return _check_one(d, v)
+    except ValueError:
+        raise ValueError(f"must be {describe(d)}") from None
+
+
+def parse_text(d: Declared, text: str) -> Any:
+    """A flag's text as the value it names (numbers parsed; anything else stays text)."""
+    if d.kind.seq or d.kind.base is str or text in d.kind.words:
+        return text
+    if d.kind.base is bool:
+        return {"true": True, "false": False}.get(text.strip().lower(), text)
+    try:
+        return int(text) if d.kind.base is int else float(text)
+    except ValueError:
+        return text
+
+
+def check_fields(obj: Any, label: str) -> None:
+    """``__post_init__`` of a settings dataclass: every field against its declaration, so a
+    part built in code is held to exactly what a file is."""
+    for d in declared(type(obj), _EXTRA.get(type(obj), ())):
+        try:
+            check_value(d, getattr(obj, d.name))
+        except ValueError as exc:
+            raise ConfigError(f"{label} {d.name} = {show(getattr(obj, d.name))}: {exc}") from None
+
+
+_EXTRA: dict[type, tuple[tuple[str, Setting], ...]] = {}
+
+
+# ---------------------------------------------------------------- TOML text
+
+def toml_value(v: Any) -> str:
+    """``v`` as TOML (and as shown in messages)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, numbers.Integral):
+        return str(int(v))
+    if isinstance(v, numbers.Real):
+        v = float(v)
+        return ("nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")) if not math.isfinite(v) else repr(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):
+        return "{...}"
+    return repr(v)
+
+
+show = toml_value
+
+
 def load_toml(path: Path | None) -> dict[str, dict[str, Any]]:
-    """Read a settings file; ``None`` means defaults only."""
+    """Read a settings file as it is (no checks beyond TOML); ``None`` means defaults only."""
     if path is None:
         return {}
     path = Path(path)
@@ -28,6 +258,12 @@ def load_toml(path: Path | None) -> dict[str, dict[str, Any]]:
             data = tomllib.load(fh)
     except FileNotFoundError:
         raise ConfigError(f"{path}: settings file not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a folder, not a settings file") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read settings file ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: invalid TOML (not UTF-8 text)") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: invalid TOML ({exc})") from None
     for key, value in data.items():
@@ -36,39 +272,123 @@ def load_toml(path: Path | None) -> dict[str, dict[str, Any]]:
     return data
 
 
+# ---------------------------------------------------------------- tables
+
+@dataclass(frozen=True)
+class Table:
+    """A TOML table and the settings dataclass it builds."""
+
+    name: str
+    cls: type
+
+    def settings(self) -> tuple[Declared, ...]:
+        return declared(self.cls, _EXTRA.get(self.cls, ()))
+
+    def get(self, key: str) -> Declared | None:
+        return next((d for d in self.settings() if d.name == key), None)
+
+
+def register_extra(cls: type, extra: dict[str, Setting]) -> tuple[tuple[str, Setting], ...]:
+    """Declare the settings of a dataclass defined where ``setting`` is not used yet."""
+    _EXTRA[cls] = tuple(extra.items())
+    return _EXTRA[cls]
+
+
+@dataclass(frozen=True)
+class Flag:
+    """A command-line flag that sets one key: ``--fps`` is ``[camera] fps``."""
+
+    dest: str  # argparse dest
+    table: str
+    key: str
+
+    @property
+    def option(self) -> str:
+        return "--" + self.dest.replace("_", "-")
+
+
+def load_settings(path: Path | None, tables: dict[str, Table],
+                  flags: dict[Flag, Any] | None = None) -> dict[str, dict[str, Any]]:
+    """The one way settings are read (``config check``, ``navigate``, ``record``...):
+    the file, then flags, every key checked against its declaration and every table's
+    part built once (for the checks between keys). Returns the merged, normalized tables;
+    ``ConfigError`` names the file or flag, the table, the key and the problem."""
+    raw = load_toml(path)
+    where = str(path)
+    unknown = sorted(set(raw) - set(tables))
+    if unknown:
+        raise ConfigError(f"{where}: unknown table(s) {', '.join(f'[{t}]' for t in unknown)} "
+                          f"(known: {', '.join(f'[{t}]' for t in tables)})")
+    merged: dict[str, dict[str, Any]] = {}
+    for name, values in raw.items():
+        table = tables[name]
+        for key, v in values.items():
+            d = table.get(key)
+            if d is None:
+                known = ", ".join(x.name for x in table.settings())
+                raise ConfigError(f"{where}: unknown key {key!r} in [{name}] (known: {known})")
+            try:
+                merged.setdefault(name, {})[key] = check_value(d, v)
+            except ValueError as exc:
+                raise ConfigError(f"{where}: [{name}] {key} = {show(v)}: {exc}") from None
+    used: dict[str, list[str]] = {}
+    for flag, v in (flags or {}).items():
+        if v is None:
+            continue
+        d = tables[flag.table].get(flag.key)
+        assert d is not None, flag
+        value = parse_text(d, v) if isinstance(v, str) else v
+        try:
+            merged.setdefault(flag.table, {})[flag.key] = check_value(d, value)
+        except ValueError as exc:
+            raise ConfigError(f"{flag.option} {v}: [{flag.table}] {flag.key} {exc}") from None
+        used.setdefault(flag.table, []).append(f"{flag.option} {v}")
+    for name, table in tables.items():
+        try:
+            table.cls(**merged.get(name, {}))
+        except (ConfigError, TypeError, ValueError) as exc:
+            origin = ", ".join(([where] if name in raw else []) + used.get(name, [])) or "defaults"
+            text = str(exc) if str(exc).startswith(f"[{name}]") else f"[{name}] {exc}"
+            raise ConfigError(f"{origin}: {text}") from None
+    return merged
+
+
 def build(cls: type[T], section: str, table: dict[str, dict[str, Any]],
           overrides: dict[str, Any] | None = None, source: str = "settings") -> T:
-    """Instantiate dataclass ``cls`` from defaults + ``table[section]`` + non-None overrides."""
+    """Instantiate dataclass ``cls`` from defaults + ``table[section]`` + non-None overrides,
+    each checked against its declaration (``table`` normally comes from ``load_settings``)."""
+    import intoer_app.config_tables  # noqa: F401  (declares the tables' settings)
+
     values = dict(table.get(section, {}))
     values.update({k: v for k, v in (overrides or {}).items() if v is not None})
-    names = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - names)
+    decls = {d.name: d for d in declared(cls, _EXTRA.get(cls, ()))}
+    unknown = sorted(set(values) - set(decls))
     if unknown:
         raise ConfigError(f"{source}: unknown key(s) in [{section}]: {', '.join(unknown)} "
-                          f"(known: {', '.join(sorted(names))})")
+                          f"(known: {', '.join(decls)})")
+    for key, v in values.items():
+        try:
+            values[key] = check_value(decls[key], v)
+        except ValueError as exc:
+            raise ConfigError(f"{source}: [{section}] {key} = {show(v)}: {exc}") from None
     try:
         return cls(**values)
     except (TypeError, ValueError, ConfigError) as exc:
-        raise ConfigError(f"{source}: bad value in [{section}]: {exc}") from None
+        text = str(exc) if str(exc).startswith(f"[{section}]") else f"[{section}] {exc}"
+        raise ConfigError(f"{source}: {text}") from None
 
 
-def defaults_toml(sections: dict[str, type]) -> str:
-    """Render every section's defaults as TOML (for `intoer config defaults`)."""
-    lines: list[str] = []
-    for section, cls in sections.items():
-        lines.append(f"[{section}]")
-        for f in dataclasses.fields(cls):
-            default = f.default if f.default is not dataclasses.MISSING else (
-                f.default_factory() if f.default_factory is not dataclasses.MISSING else None)
-            if default is None:
-                lines.append(f"# {f.name} = (unset)")
-            elif isinstance(default, bool):
-                lines.append(f"{f.name} = {str(default).lower()}")
-            elif isinstance(default, (int, float)):
-                lines.append(f"{f.name} = {default}")
-            elif isinstance(default, str):
-                lines.append(f'{f.name} = "{default}"')
-            elif isinstance(default, (list, tuple)):
-                lines.append(f"{f.name} = {list(default)!r}")
-        lines.append("")
-    return "\n".join(lines)
+def defaults_toml(tables: dict[str, Table]) -> str:
+    """Every table's settings with default, one-line description and range, as TOML that
+    ``config check`` accepts and that reads back as the defaults."""
+    lines = ["# intoer settings: every key with its default. Any key may be left out; "
+             "`intoer config check FILE` validates a file."]
+    for name, table in tables.items():
+        lines += ["", f"[{name}]"]
+        for d in table.settings():
+            lines.append(f"# {d.spec.doc} ({describe(d)})")
+            if d.default is None:
+                lines.append(f"# {d.name} = (unset)")
+            else:
+                lines.append(f"{d.name} = {toml_value(d.default)}")
+    return "\n".join(lines) + "\n"

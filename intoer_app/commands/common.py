@@ -1,19 +1,33 @@
-"""Flags and settings shared by several commands, so each is defined once."""
+"""Flags and settings shared by several commands, so each is defined once.
+
+A settings flag (``--fps``, ``--c``, ``--max-fps``...) is text until ``settings_table``
+checks it against the same declaration as its TOML key (``config_tables.FLAGS``), so a
+flag and a file are refused in the same words, on one line, before anything starts.
+"""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
-from intoer_app.config import build, load_toml
+from intoer_app.config import Flag, build, describe, load_settings
+from intoer_app.config_tables import FLAGS, TABLES, CameraSettings
 from intoer_app.match.params import FlowParams
 from intoer_app.nav.policy import PolicySettings
 
 
+def setting_help(table: str, key: str, extra: str = "") -> str:
+    """A flag's help: the declared description and range of the key it sets."""
+    d = TABLES[table].get(key)
+    assert d is not None, (table, key)
+    return f"{d.spec.doc} ({describe(d)}; [{table}] {key}, default {d.default}){extra}"
+
+
 def add_config_flag(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, default=None,
-                   help="TOML settings file ([camera], [match], [policy], [audio] tables); "
-                        "`intoer config defaults` prints every default")
+                   help=f"TOML settings file (tables {', '.join(f'[{t}]' for t in TABLES)}); "
+                        "`intoer config defaults` prints every setting")
 
 
 def add_model_flag(p: argparse.ArgumentParser) -> None:
@@ -25,52 +39,49 @@ def add_camera_flags(p: argparse.ArgumentParser, required: bool = True) -> None:
     p.add_argument("--camera", required=required, metavar="SPEC",
                    help="frame source: folder:DIR, video:FILE, replay:SESSION_OR_DIR, webcam[:N], "
                         "oak[:DEVICE_ID], realsense (a bare path is replayed)")
-    p.add_argument("--fps", type=float, default=None, help="nominal frame rate of image folders / live cameras")
-    p.add_argument("--paced", action="store_true",
-                   help="replay at the recorded rate instead of as fast as possible")
+    p.add_argument("--fps", default=None, metavar="FPS", help=setting_help("camera", "fps"))
+    p.add_argument("--paced", action="store_true", help=setting_help("camera", "paced"))
 
 
 def add_match_flags(p: argparse.ArgumentParser) -> None:
     """Matcher choice and parameters, and the cue policy's verbosity."""
     p.add_argument("--matcher", choices=["online", "single"], default="online",
                    help="online = sliding-window network flow (default); single = nearest-neighbour baseline")
-    p.add_argument("--c", dest="c", default=None,
-                   help="hidden-node cost, a number or 'auto' (default: auto, from the route itself)")
-    p.add_argument("--k-plus-1", dest="k_plus_1", type=int, default=None, help="children per node (default 4)")
-    p.add_argument("--window", type=int, default=None, help="query frames in the sliding window")
-    p.add_argument("--verbosity", choices=["quiet", "normal", "detailed"], default=None,
-                   help="how much is said (default normal)")
+    p.add_argument("--c", dest="c", default=None, metavar="C", help=setting_help("match", "c"))
+    p.add_argument("--k-plus-1", dest="k_plus_1", default=None, metavar="K",
+                   help=setting_help("match", "k_plus_1"))
+    p.add_argument("--window", default=None, metavar="N", help=setting_help("match", "window"))
+    p.add_argument("--verbosity", default=None, metavar="LEVEL", help=setting_help("policy", "verbosity"))
 
 
-def match_params(args: argparse.Namespace, table: dict) -> FlowParams:
-    c = getattr(args, "c", None)
-    if c is not None and c != "auto":
-        c = float(c)
-    return build(FlowParams, "match", table,
-                 {"c": c, "k_plus_1": getattr(args, "k_plus_1", None),
-                  "window": getattr(args, "window", None)}, source=str(args.config or "flags"))
+def flag_values(args: argparse.Namespace) -> dict[Flag, object]:
+    """The settings flags this command has and was given (a store_true flag left off is
+    not given: it must not undo ``paced = true`` in the file)."""
+    out: dict[Flag, object] = {}
+    for flag in FLAGS:
+        v = getattr(args, flag.dest, None)
+        if v is not None and v is not False:
+            out[flag] = v
+    return out
 
 
-def policy_settings(args: argparse.Namespace, table: dict) -> PolicySettings:
-    return build(PolicySettings, "policy", table,
-                 {"verbosity": getattr(args, "verbosity", None)}, source=str(args.config or "flags"))
+def _source(args: argparse.Namespace) -> str:
+    return str(getattr(args, "config", None) or "flags")
 
 
 def settings_table(args: argparse.Namespace) -> dict:
-    return load_toml(getattr(args, "config", None))
+    """File + flags, every key checked: exactly what `intoer config check` runs, plus flags."""
+    return load_settings(getattr(args, "config", None), TABLES, flag_values(args))
+
+
+def match_params(args: argparse.Namespace, table: dict) -> FlowParams:
+    return build(FlowParams, "match", table, source=_source(args))
+
+
+def policy_settings(args: argparse.Namespace, table: dict) -> PolicySettings:
+    return build(PolicySettings, "policy", table, source=_source(args))
 
 
 def camera_options(args: argparse.Namespace, table: dict) -> dict:
     """``open_camera`` keyword options from [camera] + flags."""
-    cam = dict(table.get("camera", {}))
-    allowed = {"width", "height", "fps", "paced", "spec"}
-    unknown = set(cam) - allowed
-    if unknown:
-        from intoer_app.errors import ConfigError
-        raise ConfigError(f"{args.config}: unknown key(s) in [camera]: {', '.join(sorted(unknown))}")
-    if getattr(args, "fps", None) is not None:
-        cam["fps"] = args.fps
-    if getattr(args, "paced", False):
-        cam["paced"] = True
-    cam.pop("spec", None)
-    return cam
+    return dataclasses.asdict(build(CameraSettings, "camera", table, source=_source(args)))

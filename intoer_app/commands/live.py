@@ -12,6 +12,7 @@ import logging
 import signal
 from pathlib import Path
 
+from intoer_app.commands.common import setting_help
 from intoer_app.config import build
 from intoer_app.gnss.reader import GnssCamera, GnssReader, GnssSettings
 from intoer_app.inputs.sources import ButtonSettings, open_buttons
@@ -26,7 +27,7 @@ def add_live_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("live device")
     g.add_argument("--realtime", action="store_true",
                    help="run the threaded real-time loop even on a replay (default for live cameras)")
-    g.add_argument("--max-fps", type=float, default=None, help="cap frames processed per second (battery)")
+    g.add_argument("--max-fps", default=None, metavar="FPS", help=setting_help("realtime", "max_fps"))
     g.add_argument("--gnss", default=None, metavar="PORT", help="NMEA GNSS receiver, e.g. /dev/ttyACM0")
     g.add_argument("--buttons", default=None, metavar="SPEC",
                    help="keyboard | gpio:PIN | serial:PORT[@BAUD] | none")
@@ -59,7 +60,7 @@ def run_live(args: argparse.Namespace, table: dict, camera, pipe, say, *, kind: 
     from intoer_app.capture.session import SessionWriter
 
     src = str(getattr(args, "config", None) or "settings")
-    rt = build(RealtimeSettings, "realtime", table, {"max_fps": args.max_fps}, source=src)
+    rt = build(RealtimeSettings, "realtime", table, source=src)  # --max-fps: in table (settings_table)
     reader = open_gnss(args.gnss, table, src)
     if reader is not None:
         camera = GnssCamera(camera, reader)

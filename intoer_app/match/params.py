@@ -12,6 +12,7 @@ from typing import Literal
 
 import numpy as np
 
+from intoer_app.config import check_fields, setting
 from intoer_app.errors import ConfigError
 from intoer_app.match.hidden_cost import KAPPA
 from intoer_app.match.route_axis import GAP_FACTOR, MAX_FILL_S
@@ -150,80 +151,66 @@ class FlowParams:
         the route's timestamps (``make_matcher(..., route_times=...)``).
     """
 
-    c: float | Literal["auto"] = "auto"
-    k_plus_1: int = 4
-    step_penalty: float = 0.3
-    paces: tuple[float, ...] = (0.5, 2 / 3, 5 / 6, 1.0, 7 / 6, 4 / 3, 1.5, 5 / 3, 2.0)
-    pace_prior: float = 0.75
-    switch_cost: float = 0.3
-    f: int = 1
-    window: int = 30
-    prior_frames: float = 10.0
-    ratio: float = 0.9
-    min_confidence: float = 0.3
-    scale: int = 1000
-    solver: Literal["ortools", "dp"] = "dp"
-    fill_gaps: bool = True
-    pace_switch_cost: float = 1.5
-    still_cosine: float = 0.8
-    entry_prior: float = 0.5
-    entry_free: int = 10
-    entry_after: int = 10
-    pace_cost: float = 0.025
-    relocalize_cost: float = 8.0
-    confidence_tau: float = 0.2
-    subdivide: int = 6
-    candidates: Literal["auto", "all"] = "all"
-    active_beam: float = 3.0
-    index_candidates: int = 20
-    index_window: int = 2
-    active_frames: int = 100
-    still_baseline_s: float = 1.0
-    still_stand: float = 0.0
-    c_kappa: float = KAPPA
-    gap_factor: float = GAP_FACTOR
-    max_fill_s: float = MAX_FILL_S
-    entry_off_confidence: float = OFF_CONFIDENCE
-    entry_fix_confidence: float = FIX_CONFIDENCE
+    c: float | Literal["auto"] = setting(
+        "auto", 'cost of an off-route (hidden) node in 1 - cos units; "auto" derives it from the route', lo=0)
+    k_plus_1: int = setting(4, "children per node: the route may advance 0..k_plus_1 - 1 frames per query frame",
+                            lo=1)
+    step_penalty: float = setting(0.3, "cost per route frame of advancing other than the pace track expects",
+                                  lo=0)
+    paces: tuple[float, ...] = setting(
+        (0.5, 2 / 3, 5 / 6, 1.0, 7 / 6, 4 / 3, 1.5, 5 / 3, 2.0),
+        "walk pace hypotheses, route seconds per walk second (each <= k_plus_1 - 1)", lo=0, min_items=1)
+    pace_prior: float = setting(0.75, "offline matcher: cost of explaining a whole walk at a pace other than 1",
+                                lo=0)
+    switch_cost: float = setting(0.3, "extra cost of leaving or rejoining the route", lo=0)
+    f: int = setting(1, "units of flow (1 = a single path; solver dp needs 1)", lo=1)
+    window: int = setting(30, "query frames after the first fix during which the entry prior stays", lo=1)
+    prior_frames: float = setting(10.0, "weight in frames of the route's statistics as the query's prior", lo=0)
+    ratio: float = setting(0.9, "single-frame matcher: best/second-best distance ratio accepted below it",
+                           lo=0, lo_open=True)
+    min_confidence: float = setting(0.3, 'a match less confident than this is answered "off route"', lo=0, hi=1)
+    scale: int = setting(1000, "OR-Tools cost scaling (costs rounded to 1/scale)", lo=1)
+    solver: Literal["ortools", "dp"] = setting("dp", "dp = shortest path (fast), ortools = min-cost flow")
+    fill_gaps: bool = setting(True, "cross gaps in the route's timestamps at walking pace")
+    pace_switch_cost: float = setting(1.5, "online: cost per unit of pace change", lo=0)
+    still_cosine: float = setting(0.8, "a frame this alike (cosine) to the previous one repeats its view",
+                                  lo=0, hi=1)
+    entry_prior: float = setting(0.5, "cost of joining the route beyond its start on a walk begun off it",
+                                 lo=0)
+    entry_free: int = setting(10, "route columns at its start that are free to join", lo=1)
+    entry_after: int = setting(10, 'confident "off route" answers before the entry prior applies', lo=1)
+    pace_cost: float = setting(0.025, "online: cost per walk second at a pace other than 1", lo=0)
+    relocalize_cost: float = setting(8.0, "cap on a node's path cost above the cheapest (finding a skip again)",
+                                     lo=0)
+    confidence_tau: float = setting(0.2, "distance units of the confidence scale", lo=0, lo_open=True)
+    subdivide: int = setting(6, "route columns per recorded frame", lo=1)
+    candidates: Literal["auto", "all"] = setting("all", "all = step every route column; auto = only likely ones")
+    active_beam: float = setting(3.0, "candidates auto: columns within this cost of the cheapest stay active",
+                                 lo=0)
+    index_candidates: int = setting(20, "candidates auto: route frames the PCA index proposes", lo=1)
+    index_window: int = setting(2, "candidates auto: frames kept around each proposed one", lo=0)
+    active_frames: int = setting(100, "candidates auto: off-route frames kept around the best one", lo=1)
+    still_baseline_s: float = setting(1.0, '"repeats its view" compares with the frame this many seconds back',
+                                      lo=0)
+    still_stand: float = setting(0.0, "how much a repeated view charges walking on (0 free, 1 stand-still)",
+                                 lo=0, hi=1)
+    c_kappa: float = setting(KAPPA, 'c "auto": spreads of far-frame cosines a match must beat',
+                             lo=0, lo_open=True)
+    gap_factor: float = setting(GAP_FACTOR, "fill_gaps: a step this many usual spacings long has frames missing",
+                                lo=1, lo_open=True)
+    max_fill_s: float = setting(MAX_FILL_S, "fill_gaps: most walking seconds filled into one gap", lo=0)
+    entry_off_confidence: float = setting(OFF_CONFIDENCE, 'an "off route" answer this confident counts towards'
+                                          " entry_after", lo=0, hi=1)
+    entry_fix_confidence: float = setting(FIX_CONFIDENCE, "a match this confident is the walk's first fix",
+                                          lo=0, hi=1)
 
     def __post_init__(self) -> None:
-        if self.candidates not in ("auto", "all"):
-            raise ConfigError(f"match params: candidates must be 'auto' or 'all', got {self.candidates!r}")
-        if self.k_plus_1 < 1:
-            raise ConfigError(f"match params: k_plus_1 must be >= 1, got {self.k_plus_1}")
-        if self.step_penalty < 0:
-            raise ConfigError(f"match params: step_penalty must be >= 0, got {self.step_penalty}")
-        if not self.paces or any(not 0 <= v <= self.k_plus_1 - 1 for v in self.paces):
-            raise ConfigError(f"match params: paces must be in [0, k_plus_1 - 1], got {self.paces}")
-        if self.switch_cost < 0:
-            raise ConfigError(f"match params: switch_cost must be >= 0, got {self.switch_cost}")
-        if self.f < 1:
-            raise ConfigError(f"match params: f must be >= 1, got {self.f}")
-        if self.window < 1:
-            raise ConfigError(f"match params: window must be >= 1, got {self.window}")
-        if not 0.0 <= self.still_cosine <= 1.0:
-            raise ConfigError(f"match params: still_cosine must be in [0, 1], got {self.still_cosine}")
-        if self.relocalize_cost < 0 or self.pace_switch_cost < 0 or self.pace_cost < 0:
-            raise ConfigError("match params: relocalize_cost, pace_cost and pace_switch_cost must be >= 0")
-        if not (self.c_kappa > 0 and self.gap_factor > 1 and self.max_fill_s >= 0):
-            raise ConfigError("match params: c_kappa must be > 0, gap_factor > 1, max_fill_s >= 0")
-        for name in ("entry_off_confidence", "entry_fix_confidence", "still_stand"):
-            if not 0.0 <= getattr(self, name) <= 1.0:
-                raise ConfigError(f"match params: {name} must be in [0, 1], got {getattr(self, name)}")
-        if self.subdivide < 1 or not self.confidence_tau > 0:
-            raise ConfigError("match params: subdivide must be >= 1 and confidence_tau > 0")
-        if self.entry_prior < 0 or self.entry_free < 1 or self.entry_after < 1:
-            raise ConfigError("match params: entry_prior must be >= 0, entry_free and entry_after >= 1")
-        if self.prior_frames < 0:
-            raise ConfigError(f"match params: prior_frames must be >= 0, got {self.prior_frames}")
-        if self.c != "auto" and not isinstance(self.c, (int, float)):
-            raise ConfigError(f"match params: c must be a number or 'auto', got {self.c!r}")
-        if self.solver not in ("ortools", "dp"):
-            raise ConfigError(f"match params: solver must be 'ortools' or 'dp', got {self.solver!r}")
+        check_fields(self, "[match]")
+        if any(v > self.k_plus_1 - 1 for v in self.paces):
+            raise ConfigError(f"[match] paces must be in [0, k_plus_1 - 1] = [0, {self.k_plus_1 - 1}], "
+                              f"got {list(self.paces)}")
         if self.solver == "dp" and self.f != 1:
-            raise ConfigError("match params: solver 'dp' needs f == 1")
-        if self.scale < 1:
-            raise ConfigError(f"match params: scale must be >= 1, got {self.scale}")
+            raise ConfigError("[match] solver 'dp' needs f == 1")
 
     def step_costs(self, novelty: np.ndarray | None = None) -> list:
         """Per-step matching->matching edge costs (k+1,), one array per pace hypothesis;

@@ -20,7 +20,8 @@ from functools import cached_property
 
 import numpy as np
 
-from intoer_app.errors import ConfigError, RouteFileError
+from intoer_app.config import check_fields, setting
+from intoer_app.errors import RouteFileError
 from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import usual_spacing
 from intoer_app.route.model import Landmark
@@ -53,89 +54,80 @@ class Verbosity(str, Enum):
 class PolicySettings:
     """Cue policy knobs (TOML table ``[policy]``). Frame counts are query frames."""
 
-    verbosity: str = "normal"  # quiet | normal | detailed
+    verbosity: str = setting("normal", "how much is said", choices=tuple(v.value for v in Verbosity))
     # A match below this confidence never moves the position nor counts towards "back
     # on route"; while tracking it is neutral (the matcher often answers the right place
     # with low confidence, so it is not evidence of having left either).
-    min_confidence: float = 0.5
+    min_confidence: float = setting(0.5, "a match below this confidence never moves the position", lo=0, hi=1)
     # "Off route" once this many frames speak against the track (rejected, or matched
     # elsewhere); a supporting frame takes 2 off the count. Set from the matcher's runs
     # of false rejections while truly on route (docs/guidance.md): lower it only with a
     # matcher that rarely rejects on route.
-    off_route_frames: int = 5
+    off_route_frames: int = setting(5, '"off route" once this many frames speak against the track', lo=1)
     # Never localized since the start (or since the camera came back): after this many
     # frames without a position fix say "Route not found yet." once -- never "off route",
     # because the matcher may simply not have settled (or it is dark).
-    not_found_notice_frames: int = 10
+    not_found_notice_frames: int = setting(10, 'frames without a first fix before "Route not found yet."', lo=0)
     # A match counts as evidence only when the single-frame nearest neighbour lies within
     # this many route frames of it (0 disables): a sequence matcher that carries its path
     # along the route while the frames themselves point elsewhere (walking through a part
     # that is not on the route) is not evidence of a position.
-    nn_agree_frames: int = 0
+    nn_agree_frames: int = setting(0, "a match counts only within this many frames of the nearest neighbour"
+                                   " (0 = off)", lo=0)
     # Consecutive confident, mutually consistent matches before "back on route"
     # (a single rejected frame inside the run is tolerated).
-    back_on_frames: int = 5
+    back_on_frames: int = setting(5, 'consistent confident matches before "back on route"', lo=1)
     # Count the sequence matcher's revised answers for the last few frames
     # (``MatchResult.recent``) towards that run when its newest answer has at least
     # ``path_min_confidence``: when the walker rejoins, the window solution moves the
     # change several frames back at once, so the sustained run is there frames before
     # the per-frame answers alone show it (0.5 also let look-alike stretches through).
-    path_evidence: bool = True
-    path_min_confidence: float = 0.7
+    path_evidence: bool = setting(True, "count the sequence matcher's revised recent answers as evidence")
+    path_min_confidence: float = setting(0.7, "newest-answer confidence needed for path_evidence", lo=0, hi=1)
     # "Back on route" (and relocalizing while on route) needs the run to advance at this
     # fraction of the recorded pace (0 disables; the first fix may stand still).
-    min_rejoin_pace: float = 0.3
+    min_rejoin_pace: float = setting(0.3, "back on route needs this fraction of the recorded pace (0 = off)",
+                                     lo=0)
     # Per query frame, how far the route index may step back / forward and still be
     # consistent. Forward 4 = walking up to 4x faster than recorded when the walk is
     # processed at the recording's frame rate; raise it if queries are sparser.
-    max_step_back: int = 3
-    max_step_forward: int = 4
+    max_step_back: int = setting(3, "route frames a consistent match may step back per query frame", lo=0)
+    max_step_forward: int = setting(4, "route frames a consistent match may step forward per query frame",
+                                    lo=1)
     # Position = robust line (Theil-Sen) through the confident matches of the last
     # ``pace_window_s`` seconds (at least ``position_window`` matches), read at "now".
-    position_window: int = 5
-    pace_window_s: float = 10.0
+    position_window: int = setting(5, "fewest confident matches the position line is fitted through", lo=1)
+    pace_window_s: float = setting(10.0, "seconds of confident matches the position line is fitted through",
+                                   lo=0, lo_open=True)
     # A position is spoken (progress, landmarks, arrival, where-am-I) only on a frame
     # whose own match lies within this many route frames of that line: a matcher that
     # lags or sticks shows up as a residual, and then silence beats a wrong position.
-    tight_residual_frames: float = 2.0
+    tight_residual_frames: float = setting(2.0, "a position is spoken only if the frame's match is this close"
+                                           " to the line", lo=0, lo_open=True)
     # Progress cadence in percent of the route (0 disables); detailed uses its own.
-    progress_step_percent: float = 25.0
-    detailed_progress_step_percent: float = 10.0
+    progress_step_percent: float = setting(25.0, "progress cue every this many percent (0 = off)", lo=0,
+                                           hi=100)
+    detailed_progress_step_percent: float = setting(10.0, "progress cadence in detailed verbosity (0 = off)",
+                                                    lo=0, hi=100)
     # Announce a landmark when it is this many seconds ahead at the current pace...
-    landmark_ahead_s: float = 8.0
+    landmark_ahead_s: float = setting(8.0, "announce a landmark this many seconds ahead", lo=0)
     # ...or, when no pace is known (no timestamps, standing still), this many frames.
-    landmark_ahead_frames: int = 8
+    landmark_ahead_frames: int = setting(8, "...or this many frames ahead when no pace is known", lo=0)
     # Within this many route frames of a landmark counts as reached (0: at or past it;
     # 1 was early by one frame on Nordland's +-1 tolerance, docs/guidance.md).
-    landmark_reached_frames: int = 0
+    landmark_reached_frames: int = setting(0, "within this many frames of a landmark counts as reached", lo=0)
     # "Arrived" once the position is within this many frames of the last route frame.
-    arrive_frames: int = 2
+    arrive_frames: int = setting(2, '"Arrived" within this many frames of the route\'s end', lo=0)
     # Repeat "still off route" this often while off route (0 disables; not in quiet).
-    off_route_reminder_s: float = 30.0
+    off_route_reminder_s: float = setting(30.0, 'repeat "still off route" this often (0 = off)', lo=0)
     # Detailed only: a soft tick this often while confidently on route (0 disables).
-    tick_every_s: float = 10.0
+    tick_every_s: float = setting(10.0, "detailed: a soft tick this often while on route (0 = off)", lo=0)
     # where_am_i answers with a position only if a confident match is this recent.
-    position_fresh_s: float = 3.0
+    position_fresh_s: float = setting(3.0, "where am I answers a position only from a match this recent",
+                                      lo=0, lo_open=True)
 
     def __post_init__(self) -> None:
-        try:
-            Verbosity(self.verbosity)
-        except ValueError:
-            raise ConfigError(f"policy: verbosity must be quiet, normal or detailed, "
-                              f"not {self.verbosity!r}") from None
-        if not 0.0 <= self.min_confidence <= 1.0:
-            raise ConfigError(f"policy: min_confidence {self.min_confidence} not in [0, 1]")
-        for name in ("off_route_frames", "back_on_frames", "position_window"):
-            if getattr(self, name) < 1:
-                raise ConfigError(f"policy: {name} must be >= 1")
-        for name in ("not_found_notice_frames", "max_step_back", "landmark_ahead_frames",
-                     "landmark_reached_frames", "arrive_frames"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"policy: {name} must be >= 0")
-        if self.max_step_forward < 1:
-            raise ConfigError("policy: max_step_forward must be >= 1")
-        if not self.tight_residual_frames > 0:
-            raise ConfigError("policy: tight_residual_frames must be > 0")
+        check_fields(self, "[policy]")
 
 
 @dataclass(frozen=True)
