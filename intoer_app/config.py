@@ -214,12 +214,14 @@ def parse_text(d: Declared, text: str) -> Any:
 
 def check_fields(obj: Any, label: str) -> None:
     """``__post_init__`` of a settings dataclass: every field against its declaration, so a
-    part built in code is held to exactly what a file is."""
+    part built in code is held to exactly what a file is (and normalized the same way: a
+    list stored in a session's JSON becomes the tuple it was)."""
     for d in declared(type(obj), _EXTRA.get(type(obj), ())):
+        value = getattr(obj, d.name)
         try:
-            check_value(d, getattr(obj, d.name))
+            object.__setattr__(obj, d.name, check_value(d, value))
         except ValueError as exc:
-            raise ConfigError(f"{label} {d.name} = {show(getattr(obj, d.name))}: {exc}") from None
+            raise ConfigError(f"{label} {d.name} = {show(value)}: {exc}") from None
 
 
 _EXTRA: dict[type, tuple[tuple[str, Setting], ...]] = {}

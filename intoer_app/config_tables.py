@@ -26,7 +26,7 @@ class CameraSettings:
     width: int = setting(640, "colour stream width requested from a live camera, pixels", lo=16, hi=8192)
     height: int = setting(480, "colour stream height requested from a live camera, pixels", lo=16, hi=8192)
     fps: float = setting(10.0, "frame rate asked of a live camera; the nominal rate of an image folder",
-                         lo=0, lo_open=True, hi=240)
+                         lo=0.1, hi=240)
     paced: bool = setting(False, "replay recordings at their recorded rate, not as fast as possible")
 
     def __post_init__(self) -> None:
