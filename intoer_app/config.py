@@ -13,6 +13,7 @@ the key and the problem, instead of silently changing what the user hears.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import json
 import math
 import numbers
@@ -256,8 +257,8 @@ def load_toml(path: Path | None) -> dict[str, dict[str, Any]]:
         return {}
     path = Path(path)
     try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
+        # A byte-order mark (Windows editors write one) is not TOML, but harmless.
+        data = tomllib.loads(path.read_bytes().decode("utf-8").removeprefix("\ufeff"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: settings file not found") from None
     except IsADirectoryError:
@@ -319,16 +320,16 @@ def load_settings(path: Path | None, tables: dict[str, Table],
     where = str(path)
     unknown = sorted(set(raw) - set(tables))
     if unknown:
-        raise ConfigError(f"{where}: unknown table(s) {', '.join(f'[{t}]' for t in unknown)} "
-                          f"(known: {', '.join(f'[{t}]' for t in tables)})")
+        raise ConfigError(f"{where}: unknown table [{unknown[0]}] "
+                          f"({_suggest(unknown[0], list(tables), '[{}]')})")
     merged: dict[str, dict[str, Any]] = {}
     for name, values in raw.items():
         table = tables[name]
         for key, v in values.items():
             d = table.get(key)
             if d is None:
-                known = ", ".join(x.name for x in table.settings())
-                raise ConfigError(f"{where}: unknown key {key!r} in [{name}] (known: {known})")
+                known = [x.name for x in table.settings()]
+                raise ConfigError(f"{where}: unknown key {key!r} in [{name}] ({_suggest(key, known)})")
             try:
                 merged.setdefault(name, {})[key] = check_value(d, v)
             except ValueError as exc:
@@ -353,6 +354,14 @@ def load_settings(path: Path | None, tables: dict[str, Table],
             text = str(exc) if str(exc).startswith(f"[{name}]") else f"[{name}] {exc}"
             raise ConfigError(f"{origin}: {text}") from None
     return merged
+
+
+def _suggest(word: str, known: list[str], fmt: str = "{}") -> str:
+    """'did you mean X?' for a near miss, else the known names."""
+    close = difflib.get_close_matches(word, known, n=1, cutoff=0.6)
+    if close:
+        return f"did you mean {fmt.format(close[0])}?"
+    return "known: " + ", ".join(fmt.format(k) for k in known)
 
 
 def build(cls: type[T], section: str, table: dict[str, dict[str, Any]],

@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # (file name, TOML text, words the one error line must contain): the inputs first.
 BAD_FILES = [
     ("nan", "[match]\nc = nan\n", ["[match] c", "nan"]),
-    ("polcy", '[polcy]\nverbosity = "quiet"\n', ["[polcy]", "unknown table"]),
+    ("polcy", '[polcy]\nverbosity = "quiet"\n', ["unknown table [polcy]", "did you mean [policy]?"]),
     ("camera_key", "[camera]\nexposure = 3\n", ["[camera]", "exposure", "unknown key"]),
     ("speech_no", '[audio]\nspeech = "no"\n', ["[audio] speech", "true or false"]),
     ("fill_gaps_no", '[match]\nfill_gaps = "no"\n', ["[match] fill_gaps", "true or false"]),
@@ -166,6 +166,13 @@ def test_every_setting_is_declared():
                 assert d.spec.lo is not None or d.spec.choices, f"[{name}] {d.name} has no range"
     for flag in FLAGS:
         assert TABLES[flag.table].get(flag.key) is not None, flag
+
+
+def test_byte_order_mark_is_not_an_error(tmp_path, capsys):
+    path = tmp_path / "bom.toml"
+    path.write_bytes("\ufeff[policy]\nverbosity = \"quiet\"\n".encode())
+    assert main(["config", "check", str(path)]) == 0
+    assert load_settings(path, TABLES) == {"policy": {"verbosity": "quiet"}}
 
 
 def test_deploy_config_passes_check(capsys):
