@@ -125,7 +125,7 @@ def declared(cls: type, extra: tuple[tuple[str, Setting], ...] = ()) -> tuple[De
 # ---------------------------------------------------------------- checking one value
 
 def _fmt(x: float) -> str:
-    return str(int(x)) if float(x).is_integer() and abs(x) < 1e15 else repr(float(x))
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e12 else f"{float(x):g}"
 
 
 def describe(d: Declared) -> str:
@@ -152,36 +152,31 @@ def describe(d: Declared) -> str:
     return what
 
 
-def _check_one(d: Declared, v: Any) -> Any:
+_MISFIT = object()
+
+
+def _fit(d: Declared, v: Any) -> Any:
+    """``v`` normalized to ``d``'s type, or ``_MISFIT`` when it is not one of ``d``'s values."""
     k, s = d.kind, d.spec
     if k.words and isinstance(v, str):
-        if v in k.words:
-            return v
-        raise ValueError("")
+        return v if v in k.words else _MISFIT
     if k.base is bool:
-        if not isinstance(v, bool):
-            raise ValueError("")
+        ok = isinstance(v, bool)
     elif k.base is int:
-        if isinstance(v, bool) or not isinstance(v, numbers.Integral):
-            raise ValueError("")
-        v = int(v)
+        ok = isinstance(v, numbers.Integral) and not isinstance(v, bool)
+        v = int(v) if ok else v
     elif k.base is float:
-        if isinstance(v, bool) or not isinstance(v, numbers.Real):
-            raise ValueError("")
-        v = float(v)
-        if not math.isfinite(v):
-            raise ValueError("")
-    elif not isinstance(v, str):
-        raise ValueError("")
-    if s.choices and v not in s.choices:
-        raise ValueError("")
-    if s.pattern is not None and not re.fullmatch(s.pattern, v):
-        raise ValueError("")
+        ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and abs(v) < 1e300 and math.isfinite(v)
+        v = float(v) if ok else v
+    else:
+        ok = isinstance(v, str) and (s.pattern is None or re.fullmatch(s.pattern, v) is not None)
+    if not ok or (s.choices and v not in s.choices):
+        return _MISFIT
     if k.base in (int, float):
         if s.lo is not None and (v <= s.lo if s.lo_open else v < s.lo):
-            raise ValueError("")
+            return _MISFIT
         if s.hi is not None and (v >= s.hi if s.hi_open else v > s.hi):
-            raise ValueError("")
+            return _MISFIT
     return v
 
 
@@ -191,14 +186,16 @@ def check_value(d: Declared, v: Any) -> Any:
     a bool, a bool is not a number, 5.5 is not a frame count, nan and inf are no numbers."""
     if v is None and d.kind.optional:
         return None
-    try:
-        if d.kind.seq:
-            if not isinstance(v, (list, tuple)) or len(v) < d.spec.min_items:
-                raise ValueError("")
-            return tuple(_check_one(d, x) for x in v)
-        return _check_one(d, v)
-    except ValueError:
-        raise ValueError(f"must be {describe(d)}") from None
+    if d.kind.seq:
+        ok = isinstance(v, (list, tuple)) and len(v) >= d.spec.min_items
+        out: Any = tuple(_fit(d, x) for x in v) if ok else _MISFIT
+        if out is _MISFIT or any(x is _MISFIT for x in out):
+            raise ValueError(f"must be {describe(d)}")
+        return out
+    out = _fit(d, v)
+    if out is _MISFIT:
+        raise ValueError(f"must be {describe(d)}")
+    return out
 
 
 def parse_text(d: Declared, text: str) -> Any:

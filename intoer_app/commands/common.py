@@ -11,17 +11,18 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from intoer_app.config import Flag, build, describe, load_settings
+from intoer_app.config import Flag, build, describe, load_settings, toml_value
 from intoer_app.config_tables import FLAGS, TABLES, CameraSettings
 from intoer_app.match.params import FlowParams
 from intoer_app.nav.policy import PolicySettings
 
 
-def setting_help(table: str, key: str, extra: str = "") -> str:
+def setting_help(table: str, key: str, with_range: bool = True) -> str:
     """A flag's help: the declared description and range of the key it sets."""
     d = TABLES[table].get(key)
     assert d is not None, (table, key)
-    return f"{d.spec.doc} ({describe(d)}; [{table}] {key}, default {d.default}){extra}"
+    what = f"{describe(d)}; " if with_range else ""
+    return f"{d.spec.doc} ({what}[{table}] {key}, default {toml_value(d.default)})"
 
 
 def add_config_flag(p: argparse.ArgumentParser) -> None:
@@ -40,7 +41,7 @@ def add_camera_flags(p: argparse.ArgumentParser, required: bool = True) -> None:
                    help="frame source: folder:DIR, video:FILE, replay:SESSION_OR_DIR, webcam[:N], "
                         "oak[:DEVICE_ID], realsense (a bare path is replayed)")
     p.add_argument("--fps", default=None, metavar="FPS", help=setting_help("camera", "fps"))
-    p.add_argument("--paced", action="store_true", help=setting_help("camera", "paced"))
+    p.add_argument("--paced", action="store_true", help=setting_help("camera", "paced", with_range=False))
 
 
 def add_match_flags(p: argparse.ArgumentParser) -> None:

@@ -19,6 +19,11 @@ from intoer_app.match.route_axis import GAP_FACTOR, MAX_FILL_S
 from intoer_app.match.route_entry import FIX_CONFIDENCE, OFF_CONFIDENCE
 
 
+# Costs are in distance units (d = 1 - cos, in [0, 2]); far beyond that they mean nothing
+# and overflow the solvers' integer costs.
+_COST = dict(lo=0, hi=100)
+
+
 @dataclass(frozen=True)
 class FlowParams:
     """Parameters of the data association graph (seed 002 Sec. 3.2 / 4.6) and its use.
@@ -152,53 +157,62 @@ class FlowParams:
     """
 
     c: float | Literal["auto"] = setting(
-        "auto", 'cost of an off-route (hidden) node in 1 - cos units; "auto" derives it from the route', lo=0)
+        "auto", 'cost of an off-route (hidden) node in 1 - cos units; "auto" derives it from the route',
+        **_COST)
     k_plus_1: int = setting(4, "children per node: the route may advance 0..k_plus_1 - 1 frames per query frame",
-                            lo=1)
+                            lo=1, hi=64)
     step_penalty: float = setting(0.3, "cost per route frame of advancing other than the pace track expects",
-                                  lo=0)
+                                  **_COST)
     paces: tuple[float, ...] = setting(
         (0.5, 2 / 3, 5 / 6, 1.0, 7 / 6, 4 / 3, 1.5, 5 / 3, 2.0),
         "walk pace hypotheses, route seconds per walk second (each <= k_plus_1 - 1)", lo=0, min_items=1)
     pace_prior: float = setting(0.75, "offline matcher: cost of explaining a whole walk at a pace other than 1",
-                                lo=0)
-    switch_cost: float = setting(0.3, "extra cost of leaving or rejoining the route", lo=0)
-    f: int = setting(1, "units of flow (1 = a single path; solver dp needs 1)", lo=1)
-    window: int = setting(30, "query frames after the first fix during which the entry prior stays", lo=1)
-    prior_frames: float = setting(10.0, "weight in frames of the route's statistics as the query's prior", lo=0)
+                                **_COST)
+    switch_cost: float = setting(0.3, "extra cost of leaving or rejoining the route", **_COST)
+    f: int = setting(1, "units of flow (1 = a single path; solver dp needs 1)", lo=1, hi=100)
+    window: int = setting(30, "query frames after the first fix during which the entry prior stays",
+                          lo=1, hi=100_000)
+    prior_frames: float = setting(10.0, "weight in frames of the route's statistics as the query's prior",
+                                  lo=0, hi=1e15)
     ratio: float = setting(0.9, "single-frame matcher: best/second-best distance ratio accepted below it",
-                           lo=0, lo_open=True)
-    min_confidence: float = setting(0.3, 'a match less confident than this is answered "off route"', lo=0, hi=1)
-    scale: int = setting(1000, "OR-Tools cost scaling (costs rounded to 1/scale)", lo=1)
+                           lo=0, lo_open=True, hi=100)
+    min_confidence: float = setting(0.3, 'a match less confident than this is answered "off route"',
+                                    lo=0, hi=1)
+    scale: int = setting(1000, "OR-Tools cost scaling (costs rounded to 1/scale)", lo=1, hi=10**9)
     solver: Literal["ortools", "dp"] = setting("dp", "dp = shortest path (fast), ortools = min-cost flow")
     fill_gaps: bool = setting(True, "cross gaps in the route's timestamps at walking pace")
-    pace_switch_cost: float = setting(1.5, "online: cost per unit of pace change", lo=0)
+    pace_switch_cost: float = setting(1.5, "online: cost per unit of pace change", **_COST)
     still_cosine: float = setting(0.8, "a frame this alike (cosine) to the previous one repeats its view",
                                   lo=0, hi=1)
     entry_prior: float = setting(0.5, "cost of joining the route beyond its start on a walk begun off it",
-                                 lo=0)
-    entry_free: int = setting(10, "route columns at its start that are free to join", lo=1)
-    entry_after: int = setting(10, 'confident "off route" answers before the entry prior applies', lo=1)
-    pace_cost: float = setting(0.025, "online: cost per walk second at a pace other than 1", lo=0)
+                                 **_COST)
+    entry_free: int = setting(10, "route columns at its start that are free to join", lo=1, hi=100_000)
+    entry_after: int = setting(10, 'confident "off route" answers before the entry prior applies',
+                               lo=1, hi=100_000)
+    pace_cost: float = setting(0.025, "online: cost per walk second at a pace other than 1", **_COST)
     relocalize_cost: float = setting(8.0, "cap on a node's path cost above the cheapest (finding a skip again)",
-                                     lo=0)
-    confidence_tau: float = setting(0.2, "distance units of the confidence scale", lo=0, lo_open=True)
-    subdivide: int = setting(6, "route columns per recorded frame", lo=1)
-    candidates: Literal["auto", "all"] = setting("all", "all = step every route column; auto = only likely ones")
+                                     **_COST)
+    confidence_tau: float = setting(0.2, "distance units of the confidence scale", lo=0, lo_open=True, hi=100)
+    subdivide: int = setting(6, "route columns per recorded frame", lo=1, hi=60)
+    candidates: Literal["auto", "all"] = setting("all",
+                                                 "all = step every route column; auto = only likely ones")
     active_beam: float = setting(3.0, "candidates auto: columns within this cost of the cheapest stay active",
-                                 lo=0)
-    index_candidates: int = setting(20, "candidates auto: route frames the PCA index proposes", lo=1)
-    index_window: int = setting(2, "candidates auto: frames kept around each proposed one", lo=0)
-    active_frames: int = setting(100, "candidates auto: off-route frames kept around the best one", lo=1)
+                                 **_COST)
+    index_candidates: int = setting(20, "candidates auto: route frames the PCA index proposes",
+                                    lo=1, hi=100_000)
+    index_window: int = setting(2, "candidates auto: frames kept around each proposed one", lo=0, hi=100_000)
+    active_frames: int = setting(100, "candidates auto: off-route frames kept around the best one",
+                                 lo=1, hi=100_000)
     still_baseline_s: float = setting(1.0, '"repeats its view" compares with the frame this many seconds back',
-                                      lo=0)
+                                      lo=0, hi=3600)
     still_stand: float = setting(0.0, "how much a repeated view charges walking on (0 free, 1 stand-still)",
                                  lo=0, hi=1)
     c_kappa: float = setting(KAPPA, 'c "auto": spreads of far-frame cosines a match must beat',
-                             lo=0, lo_open=True)
+                             lo=0, lo_open=True, hi=100)
     gap_factor: float = setting(GAP_FACTOR, "fill_gaps: a step this many usual spacings long has frames missing",
-                                lo=1, lo_open=True)
-    max_fill_s: float = setting(MAX_FILL_S, "fill_gaps: most walking seconds filled into one gap", lo=0)
+                                lo=1, lo_open=True, hi=1000)
+    max_fill_s: float = setting(MAX_FILL_S, "fill_gaps: most walking seconds filled into one gap",
+                                lo=0, hi=3600)
     entry_off_confidence: float = setting(OFF_CONFIDENCE, 'an "off route" answer this confident counts towards'
                                           " entry_after", lo=0, hi=1)
     entry_fix_confidence: float = setting(FIX_CONFIDENCE, "a match this confident is the walk's first fix",

@@ -50,6 +50,11 @@ class Verbosity(str, Enum):
     DETAILED = "detailed"
 
 
+_FRAMES = dict(lo=0, hi=100_000)
+_FRAMES1 = dict(lo=1, hi=100_000)
+_SECONDS = dict(lo=0, hi=3600)
+
+
 @dataclass(frozen=True)
 class PolicySettings:
     """Cue policy knobs (TOML table ``[policy]``). Frame counts are query frames."""
@@ -63,20 +68,22 @@ class PolicySettings:
     # elsewhere); a supporting frame takes 2 off the count. Set from the matcher's runs
     # of false rejections while truly on route (docs/guidance.md): lower it only with a
     # matcher that rarely rejects on route.
-    off_route_frames: int = setting(5, '"off route" once this many frames speak against the track', lo=1)
+    off_route_frames: int = setting(5, '"off route" once this many frames speak against the track',
+                                    **_FRAMES1)
     # Never localized since the start (or since the camera came back): after this many
     # frames without a position fix say "Route not found yet." once -- never "off route",
     # because the matcher may simply not have settled (or it is dark).
-    not_found_notice_frames: int = setting(10, 'frames without a first fix before "Route not found yet."', lo=0)
+    not_found_notice_frames: int = setting(10, 'frames without a first fix before "Route not found yet."',
+                                           **_FRAMES)
     # A match counts as evidence only when the single-frame nearest neighbour lies within
     # this many route frames of it (0 disables): a sequence matcher that carries its path
     # along the route while the frames themselves point elsewhere (walking through a part
     # that is not on the route) is not evidence of a position.
     nn_agree_frames: int = setting(0, "a match counts only within this many frames of the nearest neighbour"
-                                   " (0 = off)", lo=0)
+                                   " (0 = off)", **_FRAMES)
     # Consecutive confident, mutually consistent matches before "back on route"
     # (a single rejected frame inside the run is tolerated).
-    back_on_frames: int = setting(5, 'consistent confident matches before "back on route"', lo=1)
+    back_on_frames: int = setting(5, 'consistent confident matches before "back on route"', **_FRAMES1)
     # Count the sequence matcher's revised answers for the last few frames
     # (``MatchResult.recent``) towards that run when its newest answer has at least
     # ``path_min_confidence``: when the walker rejoins, the window solution moves the
@@ -87,44 +94,48 @@ class PolicySettings:
     # "Back on route" (and relocalizing while on route) needs the run to advance at this
     # fraction of the recorded pace (0 disables; the first fix may stand still).
     min_rejoin_pace: float = setting(0.3, "back on route needs this fraction of the recorded pace (0 = off)",
-                                     lo=0)
+                                     lo=0, hi=10)
     # Per query frame, how far the route index may step back / forward and still be
     # consistent. Forward 4 = walking up to 4x faster than recorded when the walk is
     # processed at the recording's frame rate; raise it if queries are sparser.
-    max_step_back: int = setting(3, "route frames a consistent match may step back per query frame", lo=0)
+    max_step_back: int = setting(3, "route frames a consistent match may step back per query frame",
+                                 **_FRAMES)
     max_step_forward: int = setting(4, "route frames a consistent match may step forward per query frame",
-                                    lo=1)
+                                    **_FRAMES1)
     # Position = robust line (Theil-Sen) through the confident matches of the last
     # ``pace_window_s`` seconds (at least ``position_window`` matches), read at "now".
-    position_window: int = setting(5, "fewest confident matches the position line is fitted through", lo=1)
+    position_window: int = setting(5, "fewest confident matches the position line is fitted through",
+                                   **_FRAMES1)
     pace_window_s: float = setting(10.0, "seconds of confident matches the position line is fitted through",
-                                   lo=0, lo_open=True)
+                                   lo=0, lo_open=True, hi=3600)
     # A position is spoken (progress, landmarks, arrival, where-am-I) only on a frame
     # whose own match lies within this many route frames of that line: a matcher that
     # lags or sticks shows up as a residual, and then silence beats a wrong position.
     tight_residual_frames: float = setting(2.0, "a position is spoken only if the frame's match is this close"
-                                           " to the line", lo=0, lo_open=True)
+                                           " to the line", lo=0, lo_open=True, hi=100_000)
     # Progress cadence in percent of the route (0 disables); detailed uses its own.
     progress_step_percent: float = setting(25.0, "progress cue every this many percent (0 = off)", lo=0,
                                            hi=100)
     detailed_progress_step_percent: float = setting(10.0, "progress cadence in detailed verbosity (0 = off)",
                                                     lo=0, hi=100)
     # Announce a landmark when it is this many seconds ahead at the current pace...
-    landmark_ahead_s: float = setting(8.0, "announce a landmark this many seconds ahead", lo=0)
+    landmark_ahead_s: float = setting(8.0, "announce a landmark this many seconds ahead", **_SECONDS)
     # ...or, when no pace is known (no timestamps, standing still), this many frames.
-    landmark_ahead_frames: int = setting(8, "...or this many frames ahead when no pace is known", lo=0)
+    landmark_ahead_frames: int = setting(8, "...or this many frames ahead when no pace is known", **_FRAMES)
     # Within this many route frames of a landmark counts as reached (0: at or past it;
     # 1 was early by one frame on Nordland's +-1 tolerance, docs/guidance.md).
-    landmark_reached_frames: int = setting(0, "within this many frames of a landmark counts as reached", lo=0)
+    landmark_reached_frames: int = setting(0, "within this many frames of a landmark counts as reached",
+                                           **_FRAMES)
     # "Arrived" once the position is within this many frames of the last route frame.
-    arrive_frames: int = setting(2, '"Arrived" within this many frames of the route\'s end', lo=0)
+    arrive_frames: int = setting(2, '"Arrived" within this many frames of the route\'s end', **_FRAMES)
     # Repeat "still off route" this often while off route (0 disables; not in quiet).
-    off_route_reminder_s: float = setting(30.0, 'repeat "still off route" this often (0 = off)', lo=0)
+    off_route_reminder_s: float = setting(30.0, 'repeat "still off route" this often (0 = off)', **_SECONDS)
     # Detailed only: a soft tick this often while confidently on route (0 disables).
-    tick_every_s: float = setting(10.0, "detailed: a soft tick this often while on route (0 = off)", lo=0)
+    tick_every_s: float = setting(10.0, "detailed: a soft tick this often while on route (0 = off)",
+                                  **_SECONDS)
     # where_am_i answers with a position only if a confident match is this recent.
     position_fresh_s: float = setting(3.0, "where am I answers a position only from a match this recent",
-                                      lo=0, lo_open=True)
+                                      lo=0, lo_open=True, hi=3600)
 
     def __post_init__(self) -> None:
         check_fields(self, "[policy]")

@@ -18,7 +18,7 @@ _BACKEND = dict(choices=("auto", "pyttsx3", "espeak-ng"))
 _RATE = dict(lo=60, hi=450)
 _VOLUME = dict(lo=0, hi=1)
 _TIMEOUT = dict(lo=0, lo_open=True, hi=600)
-_SAMPLE_RATE = dict(lo=8000, hi=192000)
+_SAMPLE_RATE = dict(lo=8000, hi=48000)  # speech is band-limited: more only costs CPU
 
 
 @dataclass(frozen=True)
