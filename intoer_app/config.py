@@ -55,7 +55,7 @@ def setting(default: Any, doc: str, **limits: Any) -> Any:
 class Kind:
     """A setting's type as read from the field annotation."""
 
-    base: type  # bool, int, float or str
+    base: type  # bool, int, float or str (object: a type TOML cannot say, not checked)
     words: tuple[str, ...] = ()  # strings allowed besides a number (``float | Literal["auto"]``)
     seq: bool = False  # tuple[base, ...]: a TOML array
     optional: bool = False  # ``X | None``: unset by default, a TOML value must be an X
@@ -84,14 +84,14 @@ def kind_of(annotation: Any) -> Kind:
             return dataclasses.replace(inner, words=inner.words + words, optional=optional)
         if not numbers_ and words:
             return Kind(str, optional=optional)
-        raise TypeError(f"unsupported setting type {annotation!r}")
+        return Kind(object, optional=optional)
     if origin is Literal:
         return Kind(type(args[0]))
     if origin is tuple and len(args) == 2 and args[1] is Ellipsis:
         return dataclasses.replace(kind_of(args[0]), seq=True)
     if annotation in (bool, int, float, str):
         return Kind(annotation)
-    raise TypeError(f"unsupported setting type {annotation!r}")
+    return Kind(object)  # not a TOML type: passed through (tests/test_config_validation.py flags it)
 
 
 def _literal_choices(annotation: Any) -> tuple[Any, ...]:
@@ -103,6 +103,10 @@ def _literal_choices(annotation: Any) -> tuple[Any, ...]:
         if all(typing.get_origin(a) is Literal for a in args):
             return tuple(w for a in args for w in typing.get_args(a))
     return ()
+
+
+# Declarations of dataclasses defined where ``setting`` is not used (``register_extra``).
+_EXTRA: dict[type, tuple[tuple[str, Setting], ...]] = {}
 
 
 @cache
@@ -133,6 +137,8 @@ def describe(d: Declared) -> str:
     k, s = d.kind, d.spec
     if k.base is bool:
         what = "true or false"
+    elif k.base is object:
+        what = "any value"
     elif s.choices:
         what = "one of " + ", ".join(toml_value(c) for c in s.choices)
     elif k.base is str:
@@ -160,6 +166,8 @@ def _fit(d: Declared, v: Any) -> Any:
     k, s = d.kind, d.spec
     if k.words and isinstance(v, str):
         return v if v in k.words else _MISFIT
+    if k.base is object:
+        return v
     if k.base is bool:
         ok = isinstance(v, bool)
     elif k.base is int:
@@ -220,9 +228,6 @@ def check_fields(obj: Any, label: str) -> None:
             object.__setattr__(obj, d.name, check_value(d, value))
         except ValueError as exc:
             raise ConfigError(f"{label} {d.name} = {show(value)}: {exc}") from None
-
-
-_EXTRA: dict[type, tuple[tuple[str, Setting], ...]] = {}
 
 
 # ---------------------------------------------------------------- TOML text
@@ -288,10 +293,9 @@ class Table:
         return next((d for d in self.settings() if d.name == key), None)
 
 
-def register_extra(cls: type, extra: dict[str, Setting]) -> tuple[tuple[str, Setting], ...]:
+def register_extra(cls: type, extra: dict[str, Setting]) -> None:
     """Declare the settings of a dataclass defined where ``setting`` is not used yet."""
     _EXTRA[cls] = tuple(extra.items())
-    return _EXTRA[cls]
 
 
 @dataclass(frozen=True)

@@ -162,6 +162,7 @@ def test_every_setting_is_declared():
     for name, table in TABLES.items():
         for d in table.settings():
             assert d.spec.doc != "(undocumented)", f"[{name}] {d.name}"
+            assert d.kind.base in (bool, int, float, str), f"[{name}] {d.name}: not a TOML type"
             if d.kind.base in (int, float) and not d.kind.seq:
                 assert d.spec.lo is not None or d.spec.choices, f"[{name}] {d.name} has no range"
     for flag in FLAGS:
