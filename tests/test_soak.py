@@ -22,10 +22,11 @@ def test_soak_logs_dropped_frames_and_memory_while_running(tmp_path):
     ref = dataset("corridor", "ref")
     route = tmp_path / "r.sqlite"
     record_route(frames(ImageFolderCamera(ref)), Embedder(), route, camera="folder")
-    # 40 frames/s is faster than this machine embeds and matches: frames must drop
+    # 300 frames/s is faster than any CPU embeds with this model (the int8 ONNX run alone
+    # takes ~6.5 ms): frames must drop, and the log must say so while it runs
     proc = subprocess.run([sys.executable, str(REPO / "scripts" / "soak.py"), "--route", str(route),
-                           "--folder", str(dataset("corridor", "query")), "--frames", "160",
-                           "--fps", "40", "--every", "1"],
+                           "--folder", str(dataset("corridor", "query")), "--frames", "600",
+                           "--fps", "300", "--every", "0.5"],
                           capture_output=True, text=True, timeout=300, cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-2000:]
     lines = proc.stdout.strip().splitlines()
@@ -33,6 +34,6 @@ def test_soak_logs_dropped_frames_and_memory_while_running(tmp_path):
     assert len(running) >= 2, proc.stdout  # reported while it ran, not only at exit
     assert all("dropped stale" in line and "rss" in line for line in running)
     summary = json.loads(lines[-1])
-    assert summary["frames"] == 160 and summary["dropped"] > 0
-    assert summary["localized"] + summary["dropped"] == 160
+    assert summary["frames"] == 600 and summary["dropped"] > 0
+    assert summary["localized"] + summary["dropped"] == 600
     assert int(running[-1].split(" dropped stale")[0].split(", ")[-1]) > 0
