@@ -208,3 +208,58 @@ def test_capture_failure_surfaces_as_the_original_error():
 
     with pytest.raises(CaptureError, match="not back after 3"):
         RealtimeLoop(DeadCamera(), Core()).run()
+
+
+def test_slow_matching_works_on_the_newest_frame_and_the_session_keeps_only_those(
+        corridor_route, tmp_path):
+    """A board whose matching is slower than its embedding (here: the real core with 80 ms
+    added to every localize): an embedded frame waiting for the matcher is replaced by a
+    newer one instead of queueing (issue 13: only the newest frame between stages), and
+    the session holds exactly the frames that were localized, so it still replays to the
+    same cues and positions."""
+    from intoer_app.capture.frame import Frame
+    from intoer_app.capture.replay import list_images, read_image
+    from intoer_app.capture.session import SessionWriter
+
+    route_path, embedder = corridor_route
+    images = [read_image(p) for p in list_images(dataset("corridor", "query"))[:40]]
+
+    class LiveFolder:  # the corridor images as a live camera at 25 frames/s
+        name, live = "live-folder", True
+
+        def __init__(self):
+            self.n = 0
+
+        def open(self): pass
+
+        def read(self):
+            if self.n >= len(images):
+                return None
+            time.sleep(0.04)
+            self.n += 1
+            return Frame(seq=self.n - 1, timestamp=time.monotonic(), image=images[self.n - 1])
+
+        def close(self): pass
+
+    core = _core(route_path, embedder)
+    localize = core.localize
+
+    def slow_localize(frame, code):
+        time.sleep(0.08)
+        return localize(frame, code)
+
+    core.localize = slow_localize
+    session = tmp_path / "walk"
+    writer = SessionWriter(session, kind="navigate", route_file=str(route_path),
+                           model_sha256=embedder.manifest_sha256, settings={"matcher": "online"})
+    loop = RealtimeLoop(LiveFolder(), core, session=writer)
+    stats = loop.run()
+    writer.close()
+    assert loop._matchslot.dropped > 0  # embedded frames replaced while matching ran
+    assert stats.localized + stats.dropped == stats.captured == 40
+    data = load_session(session)
+    assert len(data.frames) == stats.localized == len(data.positions)
+    p = argparse.ArgumentParser()
+    replay_cmd.register(p.add_subparsers())
+    args = p.parse_args(["replay", str(session), "--out", str(tmp_path / "again")])
+    assert args.func(args) == 0

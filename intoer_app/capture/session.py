@@ -54,6 +54,15 @@ def _f(x: float | None) -> str:
     return "" if x is None else repr(float(x))
 
 
+@dataclass(frozen=True)
+class PreparedFrame:
+    """A frame after the session's JPEG round trip, before it is stored."""
+
+    original: Frame
+    frame: Frame  # as a replay will decode it
+    jpeg: bytes | None  # None: the source could not decode the frame
+
+
 class SessionWriter:
     """Write-through recorder of one session; use as a context manager or call close().
 
@@ -102,25 +111,40 @@ class SessionWriter:
 
     # --- rows -----------------------------------------------------------------------
     def write_frame(self, frame: Frame) -> Frame:
-        name = f"{frame.seq:06d}.jpg"
+        """Store ``frame`` now; returns it as a replay will decode it."""
+        prepared = self.prepare_frame(frame)
+        self.store_frame(prepared)
+        return prepared.frame
+
+    def prepare_frame(self, frame: Frame) -> "PreparedFrame":
+        """The JPEG round trip, not yet stored: the live loop embeds ``.frame`` (the
+        pixels a replay will see) and stores only the frames it then localizes, so a
+        frame dropped as stale on the way is not in the session either."""
         if frame.image is None:
-            # The source could not decode it: a 0-byte file, so a replay meets the same
-            # undecodable frame (and says "Camera images unreadable") where the live run did.
-            saved = self._write_bytes(self.folder / "frames" / name, b"")
-            return self._frame_row(frame, name if saved else "", "", saved, frame)
+            return PreparedFrame(frame, frame, None)
         ok, buf = cv2.imencode(".jpg", frame.image, [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality])
         if not ok:
             raise CaptureError(f"{self.folder}: cannot JPEG-encode frame {frame.seq}")
         replayed = dataclasses.replace(frame, image=cv2.imdecode(buf, cv2.IMREAD_COLOR))
+        return PreparedFrame(frame, replayed, buf.tobytes())
+
+    def store_frame(self, prepared: "PreparedFrame") -> None:
+        frame, name = prepared.original, f"{prepared.original.seq:06d}.jpg"
+        if prepared.jpeg is None:
+            # The source could not decode it: a 0-byte file, so a replay meets the same
+            # undecodable frame (and says "Camera images unreadable") where the live run did.
+            saved = self._write_bytes(self.folder / "frames" / name, b"")
+            self._frame_row(frame, name if saved else "", "", saved, frame)
+            return
         depth_name = f"{frame.seq:06d}_depth.png" if frame.depth is not None else ""
-        saved = self._write_bytes(self.folder / "frames" / name, buf.tobytes())
+        saved = self._write_bytes(self.folder / "frames" / name, prepared.jpeg)
         if saved and depth_name:
             ok, dbuf = cv2.imencode(".png", frame.depth.astype(np.uint16))
             if not ok or not self._write_bytes(self.folder / "frames" / depth_name, dbuf.tobytes()):
                 depth_name = ""
         if not saved:
             name = depth_name = ""
-        return self._frame_row(frame, name, depth_name, saved, replayed)
+        self._frame_row(frame, name, depth_name, saved, prepared.frame)
 
     def _frame_row(self, frame: Frame, name: str, depth_name: str, saved: bool,
                    replayed: Frame) -> Frame:

@@ -1,11 +1,13 @@
 """The live navigation loop: capture, embedding and matching in their own threads.
 
-    capture thread --[slot of 1: newest frame wins]--> embed thread --[queue of 2]--> match thread
-                                                                                        |-> say(cue)
+    capture thread --[slot of 1]--> embed thread --[slot of 1]--> match thread --> say(cue)
 
-When embedding falls behind a live camera, the capture thread overwrites the waiting
-frame: a stale frame is dropped, never queued, so cues always describe where the user is
-now. A replay (image folder, video, session) is never dropped from: the capture thread
+Each stage hands over through a one-item slot where, for a live camera, the newest item
+wins: when embedding (or matching) falls behind, the waiting frame is overwritten, so a
+stale frame is dropped, never queued, and cues always describe where the user is now
+(a queue would add up to its length in match times to every answer). A session stores
+only the frames that were localized (written from the match thread, after the JPEG round
+trip the embedder saw). A replay (image folder, video, session) is never dropped from: the capture thread
 waits for the embedder, so a replay through this loop gives exactly what the synchronous
 ``nav/walk.run_walk`` gives.
 
@@ -138,6 +140,7 @@ class _Embedded:
     code: np.ndarray | None
     t_captured: float
     t_embedded: float
+    prepared: Any = None  # the session's PreparedFrame, stored once localized
 
 
 class RealtimeLoop:
@@ -172,8 +175,8 @@ class RealtimeLoop:
         self.clock = clock
         self.stats = LoopStats()
         self.cues: list[Cue] = []
-        self._slot = LatestSlot()
-        self._matchq: queue.Queue[_Embedded | None] = queue.Queue(maxsize=2)
+        self._slot = LatestSlot()  # capture -> embed
+        self._matchslot = LatestSlot()  # embed -> match
         self._stop = threading.Event()
         self._errors: list[BaseException] = []
         self._last_seq = -1
@@ -183,8 +186,9 @@ class RealtimeLoop:
 
     @property
     def dropped(self) -> int:
-        """Frames dropped as stale so far (safe to read from any thread)."""
-        return self._slot.dropped
+        """Frames dropped as stale so far, before embedding or before matching (safe to
+        read from any thread)."""
+        return self._slot.dropped + self._matchslot.dropped
 
     def stop(self) -> None:
         """Ask the loop to finish (e.g. from a SIGTERM handler); safe from any thread."""
@@ -193,6 +197,7 @@ class RealtimeLoop:
         if interrupt is not None:
             interrupt()
         self._slot.close()
+        self._matchslot.close()
 
     def run(self, max_frames: int | None = None) -> LoopStats:
         """Open the camera, run until done, close everything; returns the stats."""
@@ -231,7 +236,7 @@ class RealtimeLoop:
 
     def _update_counts(self) -> None:
         self.stats.wall_s = self.clock() - self._t0
-        self.stats.dropped = self._slot.dropped
+        self.stats.dropped = self.dropped
 
     def _stream_time(self, t: float) -> float:
         """A live input's monotonic time, on a replay the time of the last frame."""
@@ -248,19 +253,7 @@ class RealtimeLoop:
             if fn == self._capture:
                 self._slot.close()
             else:
-                self._put_end()
-
-    def _put_end(self) -> None:
-        while True:
-            try:
-                self._matchq.put(None, timeout=0.2)
-                return
-            except queue.Full:
-                if self._stop.is_set():  # match loop may be gone: make room for the marker
-                    try:
-                        self._matchq.get_nowait()
-                    except queue.Empty:
-                        pass
+                self._matchslot.close()  # the match loop ends once it took the last one
 
     def _capture(self, max_frames: int | None) -> None:
         period = 1.0 / self.max_fps if self.max_fps else 0.0
@@ -288,8 +281,10 @@ class RealtimeLoop:
                     return
                 continue
             frame, t_cap = item
+            prepared = None
             if self.session is not None:
-                frame = self.session.write_frame(frame)
+                prepared = self.session.prepare_frame(frame)
+                frame = prepared.frame
             t_start = self.clock()
             code = self.core.embed(frame)
             t_done = self.clock()
@@ -299,25 +294,18 @@ class RealtimeLoop:
                 self.stats.unusable += 1
             else:
                 self.stats.embedded += 1
-            while not self._stop.is_set():
-                try:
-                    self._matchq.put(_Embedded(frame, code, t_cap, t_done), timeout=0.2)
-                    break
-                except queue.Full:
-                    continue
+            self._matchslot.put(_Embedded(frame, code, t_cap, t_done, prepared),
+                                wait=not self.drop_stale)
 
     def _match_loop(self) -> None:
         next_stats = self.clock() + self.stats_every_s
         while True:
-            try:
-                item = self._matchq.get(timeout=0.05)
-            except queue.Empty:
-                item = False
+            item = self._matchslot.take(timeout=0.05)
             self._controls()
-            if item is None:  # embed thread finished
-                break
-            if item is not False:
+            if item is not None:
                 self._localize(item)
+            elif self._matchslot.finished:  # embed thread finished, nothing left
+                break
             if self.clock() >= next_stats:
                 next_stats = self.clock() + self.stats_every_s
                 self._update_counts()
@@ -327,6 +315,8 @@ class RealtimeLoop:
     def _localize(self, item: _Embedded) -> None:
         if not self._started:
             self._start(item.frame.timestamp)
+        if item.prepared is not None:
+            self.session.store_frame(item.prepared)
         t0 = self.clock()
         step = self.core.localize(item.frame, item.code)
         t1 = self.clock()
