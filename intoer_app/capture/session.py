@@ -130,24 +130,19 @@ class SessionWriter:
 
     def store_frame(self, prepared: "PreparedFrame") -> None:
         frame, name = prepared.original, f"{prepared.original.seq:06d}.jpg"
-        if prepared.jpeg is None:
-            # The source could not decode it: a 0-byte file, so a replay meets the same
-            # undecodable frame (and says "Camera images unreadable") where the live run did.
-            saved = self._write_bytes(self.folder / "frames" / name, b"")
-            self._frame_row(frame, name if saved else "", "", saved, frame)
-            return
-        depth_name = f"{frame.seq:06d}_depth.png" if frame.depth is not None else ""
-        saved = self._write_bytes(self.folder / "frames" / name, prepared.jpeg)
-        if saved and depth_name:
+        # A frame the source could not decode is stored as a 0-byte file, so a replay meets
+        # the same undecodable frame (and says "Camera images unreadable") where the live
+        # run did.
+        saved = self._write_bytes(self.folder / "frames" / name, prepared.jpeg or b"")
+        depth_name = ""
+        if saved and prepared.jpeg is not None and frame.depth is not None:
+            depth_name = f"{frame.seq:06d}_depth.png"
             ok, dbuf = cv2.imencode(".png", frame.depth.astype(np.uint16))
             if not ok or not self._write_bytes(self.folder / "frames" / depth_name, dbuf.tobytes()):
                 depth_name = ""
-        if not saved:
-            name = depth_name = ""
-        self._frame_row(frame, name, depth_name, saved, prepared.frame)
+        self._frame_row(frame, name if saved else "", depth_name, saved)
 
-    def _frame_row(self, frame: Frame, name: str, depth_name: str, saved: bool,
-                   replayed: Frame) -> Frame:
+    def _frame_row(self, frame: Frame, name: str, depth_name: str, saved: bool) -> None:
         if saved:
             self.frames_saved += 1
         else:
@@ -157,7 +152,6 @@ class SessionWriter:
                                  _f(g.lat) if g else "", _f(g.lon) if g else "",
                                  g.quality if g else "", g.satellites if g else "",
                                  _f(g.hdop) if g else "", _f(g.age_s) if g else ""])
-        return replayed
 
     def event(self, t: float, kind: str, value: str = "", frame: int = -1) -> None:
         self._row("events.csv", [_f(t), frame, kind, value])

@@ -63,17 +63,14 @@ def audio_settings(table: dict, source: str = "settings") -> AudioSettings:
 @contextlib.contextmanager
 def open_audio(args: argparse.Namespace, table: dict) -> Iterator[_Printer]:
     """Audio output chosen by ``--audio`` / ``--wav-out``; closes (drains) on exit."""
-    from intoer_app.speak.engine import AudioEngine, open_engine
-    from intoer_app.speak.sinks import WavTimelineSink
+    from intoer_app.speak.engine import open_engine, wav_engine
 
     settings = audio_settings(table, str(getattr(args, "config", None) or "settings"))
     mode = audio_mode(args)
     engine = None
     if mode == "wav":
-        out = args.wav_out or Path("out")
         # Replays run faster than real time: place cues at their stream time.
-        engine = AudioEngine(WavTimelineSink.in_dir(out, settings.sample_rate), settings,
-                             virtual_clock=True).start()
+        engine = wav_engine(args.wav_out or Path("out"), settings)
     elif mode == "device":
         engine = open_engine(settings, fallback_dir=args.wav_out or Path("out"))
     printer = _Printer(engine, not getattr(args, "quiet_stdout", False))
@@ -87,12 +84,9 @@ def open_audio(args: argparse.Namespace, table: dict) -> Iterator[_Printer]:
 @contextlib.contextmanager
 def wav_audio(out: Path, table: dict) -> Iterator[_Printer]:
     """cues.wav + timeline.csv in ``out`` on a virtual clock (demo, replays)."""
-    from intoer_app.speak.engine import AudioEngine
-    from intoer_app.speak.sinks import WavTimelineSink
+    from intoer_app.speak.engine import wav_engine
 
-    settings = audio_settings(table)
-    engine = AudioEngine(WavTimelineSink.in_dir(out, settings.sample_rate), settings,
-                         virtual_clock=True).start()
+    engine = wav_engine(out, audio_settings(table))
     try:
         yield _Printer(engine, echo=False)
     finally:

@@ -78,13 +78,10 @@ def _navigate(args: argparse.Namespace, alarm) -> int:
         return 0
     with positions_writer(args.positions) as on_step, open_audio(args, table) as audio:
         try:
-            walk = run_walk(frames(camera), pipe.core, say=audio.say)
+            walk = run_walk(frames(camera), pipe.core, say=audio.say, on_step=on_step)
         except Exception as exc:
             alarm.announce(exc, say=audio.say)
             raise
-        if on_step is not None:
-            for step in walk.steps:
-                on_step(step)
     print(json.dumps(summarize(walk)))
     return 0
 

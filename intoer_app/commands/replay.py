@@ -118,16 +118,14 @@ def compare(session: Path, cue_rows: list[list[str]], pos_rows: list[list[str]])
 def render_heard(cues, settings: dict, out: Path) -> list[dict]:
     """What the user would have heard of ``cues``: the audio engine on the cues' clock,
     with the live run's audio settings, into ``out`` (cues.wav + timeline.csv)."""
-    from intoer_app.speak.engine import AudioEngine
+    from intoer_app.speak.engine import wav_engine
     from intoer_app.speak.settings import AudioSettings
-    from intoer_app.speak.sinks import WavTimelineSink, read_timeline
+    from intoer_app.speak.sinks import read_timeline
 
-    audio = AudioSettings(**settings.get("audio", {}))
-    engine = AudioEngine(WavTimelineSink.in_dir(out, audio.sample_rate), audio,
-                         virtual_clock=True).start()
-    engine.say_all(cues)
+    engine = wav_engine(out, AudioSettings(**settings.get("audio", {})))
+    engine.say_all(cues)  # in the order the live engine got them (not re-sorted by time)
     engine.close()
-    return read_timeline(out / "timeline.csv")
+    return read_timeline(out / "timeline.csv")  # formatted as heard.csv was
 
 
 def compare_heard(session: Path, replay: list[dict], tolerance_s: float) -> dict:

@@ -617,8 +617,8 @@ class CuePolicy:
                 left = len(r.landmarks) - len(mem.passed)
                 text += f" {left} to go." if left else " No more landmarks."
             cues.append(self._cue(CueKind.LANDMARK_REACHED, text, Priority.HIGH, t))
+        nxt = self._next_landmark()
         if self._talks():
-            nxt = next((i for i, lm in enumerate(r.landmarks) if i not in mem.passed), None)
             if nxt is not None and nxt not in mem.ahead_said and self._is_ahead_soon(nxt, pos):
                 mem.ahead_said.add(nxt)
                 lm = r.landmarks[nxt]
@@ -628,26 +628,20 @@ class CuePolicy:
                     text = f"{label} ahead."
                 else:
                     text = f"{label} in about {_round_m(d)} metres."
-                secs = self._seconds_to(nxt, pos)
                 if reached:
                     # Two landmarks close together: one utterance, said at once, rather
                     # than an "ahead" queued behind "reached" that comes too late.
                     cues[-1] = replace(cues[-1], text=f"{cues[-1].text} {text}")
                 else:
-                    cues.append(replace(
-                        self._cue(CueKind.LANDMARK_AHEAD, text, Priority.NORMAL, t),
-                        deadline=None if secs is None else t + max(0.0, secs - s.reached_gap_s)))
+                    cues.append(self._cue(CueKind.LANDMARK_AHEAD, text, Priority.NORMAL, t,
+                                          deadline=self._deadline(nxt, pos, t)))
         milestone = self._milestone(pos)
         if milestone > mem.progress_said:
             mem.progress_said = milestone
             if self._talks() and not cues and not quiet_progress:
                 # Not worth saying if it would run into the next landmark's cue.
-                nxt = next((i for i, _ in enumerate(r.landmarks) if i not in mem.passed), None)
-                secs = None if nxt is None else self._seconds_to(nxt, pos)
-                cues.append(replace(
-                    self._cue(CueKind.PROGRESS, self._progress_words(milestone, pos),
-                              Priority.LOW, t),
-                    deadline=None if secs is None else t + max(0.0, secs - s.reached_gap_s)))
+                cues.append(self._cue(CueKind.PROGRESS, self._progress_words(milestone, pos),
+                                      Priority.LOW, t, deadline=self._deadline(nxt, pos, t)))
         if self.verbosity is Verbosity.DETAILED and s.tick_every_s > 0:
             if cues:
                 mem.last_tick_t = t
@@ -655,6 +649,16 @@ class CuePolicy:
                 mem.last_tick_t = t
                 cues.append(self._cue(CueKind.TICK, "", Priority.LOW, t))
         return cues
+
+    def _next_landmark(self) -> int | None:
+        """Index of the first landmark not passed yet (None: all passed)."""
+        return next((i for i in range(len(self.route.landmarks)) if i not in self._m.passed), None)
+
+    def _deadline(self, i: int | None, pos: int, t: float) -> float | None:
+        """When a cue said at ``t`` must have been heard out: ``reached_gap_s`` before
+        landmark ``i`` at the walker's pace (None: no landmark, or no pace known)."""
+        secs = None if i is None else self._seconds_to(i, pos)
+        return None if secs is None else t + max(0.0, secs - self.settings.reached_gap_s)
 
     def _is_ahead_soon(self, i: int, pos: int) -> bool:
         secs = self._seconds_to(i, pos)
@@ -756,7 +760,8 @@ class CuePolicy:
         last = self._last_passed_label()
         if last:
             text += f" Passed {last}."
-        nxt = next((lm for i, lm in enumerate(r.landmarks) if i not in self._m.passed), None)
+        i = self._next_landmark()
+        nxt = None if i is None else r.landmarks[i]
         if nxt is not None:
             d = r.distance_m(pos, nxt.frame_index)
             text += f" Next {nxt.label}" + (f", in about {_round_m(d)} metres." if d and d >= 4
@@ -818,9 +823,9 @@ class CuePolicy:
         return self.verbosity is not Verbosity.QUIET
 
     def _cue(self, kind: CueKind, text: str, priority: Priority, t: float,
-             earcon: str | None = None) -> Cue:
+             earcon: str | None = None, deadline: float | None = None) -> Cue:
         return Cue(kind, text, priority, earcon=earcon or EARCONS.get(kind), time=t,
-                   frame=self._m.frame)
+                   frame=self._m.frame, deadline=deadline)
 
     def _emit(self, cues: list[Cue]) -> list[Cue]:
         for c in cues:

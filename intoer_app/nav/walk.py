@@ -53,7 +53,8 @@ def run_walk(frames: Iterable[Frame], core: NavigationCore,
              say: Callable[[Cue], None] | None = None,
              buttons: dict[int, list[str]] | None = None,
              events: dict[int, list] | None = None,
-             start_time: float | None = None, finish_time: float | None = None) -> WalkLog:
+             start_time: float | None = None, finish_time: float | None = None,
+             on_step: Callable[[StepResult], None] | None = None) -> WalkLog:
     """Feed every frame through ``core``; ``say`` receives each cue as it is issued.
 
     ``events`` maps a frame sequence number to the events (``WalkEvent``-like: time,
@@ -61,6 +62,7 @@ def run_walk(frames: Iterable[Frame], core: NavigationCore,
     recorded session replays its presses and camera drops at the same moments and with
     their recorded times. ``buttons`` is the shorthand for button presses only, timed at
     their frame. ``start_time``/``finish_time`` default to the first/last frame's time.
+    ``on_step`` receives each frame's ``StepResult`` as soon as it is localized.
     """
     log = WalkLog()
     pending = {seq: list(evs) for seq, evs in (events or {}).items()}
@@ -92,6 +94,8 @@ def run_walk(frames: Iterable[Frame], core: NavigationCore,
         t = frame.timestamp
         step = core.step(frame)
         log.steps.append(step)
+        if on_step is not None:
+            on_step(step)
         emit(step.cues)
         apply(frame.seq, t)
     if started:

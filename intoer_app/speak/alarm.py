@@ -207,20 +207,17 @@ class FailureSpeaker:
         return True
 
     def _speak(self, cue: Cue) -> None:
-        from intoer_app.speak.engine import AudioEngine
-        from intoer_app.speak.sinks import DeviceSink, WavTimelineSink
+        from intoer_app.speak.engine import AudioEngine, wav_engine
+        from intoer_app.speak.sinks import DeviceSink
 
-        sr = self.settings.sample_rate
-        if self.mode == "wav":
-            sink = WavTimelineSink.in_dir(self.wav_dir or Path("out"), sr)
-        else:
-            sink = DeviceSink(fallback_dir=self.fallback_dir, device=self.settings.device,
-                              sample_rate=sr)
         # A WAV is placed on a virtual clock (no waiting); the device plays in real time
         # and close() waits until the sentence has been heard.
-        engine = AudioEngine(sink, self.settings,
-                             virtual_clock=isinstance(sink, WavTimelineSink)
-                             or sink.fallback is not None).start()
+        if self.mode == "wav":
+            engine = wav_engine(self.wav_dir or Path("out"), self.settings)
+        else:
+            sink = DeviceSink(fallback_dir=self.fallback_dir, device=self.settings.device,
+                              sample_rate=self.settings.sample_rate)
+            engine = AudioEngine(sink, self.settings, virtual_clock=sink.fallback is not None).start()
         try:
             engine.say(cue)
         finally:

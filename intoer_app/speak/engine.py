@@ -47,6 +47,8 @@ _GROUPS = {
     CueKind.LANDMARK_AHEAD: "landmark_ahead", CueKind.LANDMARK_REACHED: "landmark_reached",
 }
 _NEVER_SUPERSEDED = {CueKind.STARTED, CueKind.WHERE_AM_I, CueKind.INFO}
+# groups a cue supersedes besides its own: "reached" makes a waiting "ahead" old news
+_ALSO_SUPERSEDES = {CueKind.LANDMARK_REACHED: {"landmark_ahead"}}
 
 
 @dataclass
@@ -210,8 +212,7 @@ class AudioEngine:
         item = _Item(cue, now, self._seq)
         group = _GROUPS.get(cue.kind, cue.kind.value)
         if cue.kind not in _NEVER_SUPERSEDED:
-            groups = {group, "landmark_ahead"} if cue.kind is CueKind.LANDMARK_REACHED \
-                else {group}
+            groups = {group} | _ALSO_SUPERSEDES.get(cue.kind, set())
             for old in [q for q in self._queue if q.cue.kind not in _NEVER_SUPERSEDED
                         and _GROUPS.get(q.cue.kind, q.cue.kind.value) in groups]:
                 self._queue.remove(old)
@@ -317,15 +318,22 @@ class AudioEngine:
             log.debug("cue %s %s (%s)", item.cue.kind.value, status, reason)
 
 
+def wav_engine(directory, settings: AudioSettings | None = None,
+               tts: TtsSettings | SpeechWorker | None | str = "settings") -> AudioEngine:
+    """A started engine on the cues' own clock (each placed at its ``time``) into
+    ``directory/cues.wav`` + ``directory/timeline.csv``: replays, ``intoer demo``, tests."""
+    from intoer_app.speak.sinks import WavTimelineSink
+
+    settings = settings or AudioSettings()
+    return AudioEngine(WavTimelineSink.in_dir(directory, settings.sample_rate), settings, tts,
+                       virtual_clock=True).start()
+
+
 def render_to_wav(cues, directory, settings: AudioSettings | None = None,
                   tts: TtsSettings | SpeechWorker | None | str = "settings"
                   ) -> list[TimelineEntry]:
-    """Offline rendering (replays, ``intoer demo``): cues placed at their ``time`` into
-    ``directory/cues.wav`` + ``directory/timeline.csv``; returns the timeline."""
-    from intoer_app.speak.sinks import WavTimelineSink
-
-    sink = WavTimelineSink.in_dir(directory, (settings or AudioSettings()).sample_rate)
-    engine = AudioEngine(sink, settings, tts, virtual_clock=True).start()
+    """Offline rendering of ``cues`` in time order (``wav_engine``); returns the timeline."""
+    engine = wav_engine(directory, settings, tts)
     engine.say_all(sorted(cues, key=lambda c: c.time))
     return engine.close()
 
