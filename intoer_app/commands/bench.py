@@ -120,6 +120,7 @@ def run_bench(data: BenchData, work: Path, *, lengths: dict[str, int], pushes: i
     from intoer_app.embed.embedder import Embedder
     from intoer_app.evaluation import bench as B
     from intoer_app.match import FlowParams
+    from intoer_app.route.store import remove_route_file
 
     t_all = time.perf_counter()
     res: dict = {"created": datetime.now(timezone.utc).isoformat(timespec="seconds"), **B.system_info()}
@@ -183,8 +184,7 @@ def run_bench(data: BenchData, work: Path, *, lengths: dict[str, int], pushes: i
         m["route_build_s"] = build_s
         _put_length(res, label, m)
         blas.append(m.get("blas_threads"))
-        for p in (path, Path(f"{path}-wal"), Path(f"{path}-shm")):
-            p.unlink(missing_ok=True)
+        remove_route_file(path)
     res["blas_threads"] = next((b for b in blas if b is not None), None)
     res["bench_seconds"] = time.perf_counter() - t_all
     return res

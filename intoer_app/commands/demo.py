@@ -25,6 +25,7 @@ from intoer_app.nav.assemble import build_pipeline
 from intoer_app.nav.walk import run_walk
 from intoer_app.route.landmarks import read_landmarks
 from intoer_app.route.recorder import record_route
+from intoer_app.route.store import remove_route_file
 from intoer_app.speak.cue import CueKind
 
 log = logging.getLogger(__name__)
@@ -104,8 +105,7 @@ def run_demo(args: argparse.Namespace) -> dict:
     db_dir, q_dir, gt_path, lm_path, fps, source = _prepare_inputs(args)
     embedder = Embedder(args.model_dir)
     route_path = out / "route.sqlite"
-    for p in (route_path, Path(f"{route_path}-wal"), Path(f"{route_path}-shm")):
-        p.unlink(missing_ok=True)
+    remove_route_file(route_path)
     landmarks = read_landmarks(lm_path) if lm_path else []
     # The route's name is what "Navigation started. Route ..." says.
     name = db_dir.name if args.db else "demo street"

@@ -285,8 +285,9 @@ def write_tiled_route(path: Path, codes: np.ndarray, n: int, embedder, *, seed: 
 
 def route_file_bytes(path: Path) -> int:
     """Size of a route file with any WAL/SHM side files left beside it."""
-    path = Path(path)
-    return sum(p.stat().st_size for p in (path, Path(f"{path}-wal"), Path(f"{path}-shm")) if p.exists())
+    from intoer_app.route.store import route_file_paths
+
+    return sum(p.stat().st_size for p in route_file_paths(path) if p.exists())
 
 
 # ---------------------------------------------------------------- matching (one length)

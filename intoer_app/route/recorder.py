@@ -13,7 +13,7 @@ from intoer_app.capture.replay import UNREADABLE
 from intoer_app.embed.quality import frame_problem
 from intoer_app.errors import CaptureError, RouteFileError
 from intoer_app.route.model import Landmark
-from intoer_app.route.store import RouteWriter
+from intoer_app.route.store import RouteWriter, remove_route_file
 
 log = logging.getLogger(__name__)
 
@@ -66,11 +66,11 @@ def record_route(frames: Iterable[Frame], embedder, out: Path, *, camera: str = 
     except BaseException:
         writer.abort()
         if writer.n_frames == 0:
-            _remove_route_file(Path(out))
+            remove_route_file(Path(out))
         raise
     if writer.n_frames < 2:
         writer.abort()
-        _remove_route_file(Path(out))
+        remove_route_file(Path(out))
         raise CaptureError(f"{camera or out}: only {writer.n_frames} usable frames; nothing recorded")
     n_landmarks, past_end = 0, []
     for lm in landmarks:
@@ -96,9 +96,3 @@ def _nearest_index(seq_to_index: dict[int, int], seq: int) -> int:
         return seq_to_index[seq]
     nearest = min(seq_to_index, key=lambda s: abs(s - seq))
     return seq_to_index[nearest]
-
-
-def _remove_route_file(path: Path) -> None:
-    """Remove a route file that holds no frames (nothing of value is lost)."""
-    for p in (path, Path(f"{path}-wal"), Path(f"{path}-shm")):
-        p.unlink(missing_ok=True)

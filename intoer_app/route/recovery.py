@@ -15,7 +15,7 @@ import sqlite3
 from pathlib import Path
 
 from intoer_app.errors import RouteFileError
-from intoer_app.route.recorder import _remove_route_file
+from intoer_app.route.store import remove_route_file
 from intoer_app.route.store import finish_route, route_summary
 
 log = logging.getLogger(__name__)
@@ -84,7 +84,7 @@ def clear_for_recording(path: Path, embedder) -> None:
     if n is None:
         return
     if n < MIN_FRAMES:
-        _remove_route_file(path)
+        remove_route_file(path)
         log.warning("%s: removed an interrupted recording with %d frames", path, n)
         return
     if finish_interrupted(path, embedder):

@@ -156,6 +156,17 @@ class RouteWriter:
             self._db.close()
 
 
+def route_file_paths(path: Path) -> tuple[Path, Path, Path]:
+    """A route file and the write-ahead log and shared-memory files SQLite keeps beside it."""
+    return Path(path), Path(f"{path}-wal"), Path(f"{path}-shm")
+
+
+def remove_route_file(path: Path) -> None:
+    """Remove a route file with its SQLite side files (what is missing is skipped)."""
+    for p in route_file_paths(path):
+        p.unlink(missing_ok=True)
+
+
 def route_statistics(route_desc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Per-dimension mean/std of a route's decoded descriptors (seed 004 Eq. 5).
 
