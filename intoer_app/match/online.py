@@ -44,6 +44,7 @@ import numpy as np
 from intoer_app.match.base import check_query, check_route, check_route_rows
 from intoer_app.match.flow import DPResult, FlowPath, solve_dp_paces, solve_ortools
 from intoer_app.match.hidden_cost import auto_hidden_cost, hidden_cost_from_spread
+from intoer_app.match.hidden_row import HiddenRow
 from intoer_app.match.route_vectors import CodeMap, RouteIndex, RouteVectors
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
@@ -122,7 +123,8 @@ def confidence_from_margins(bm: np.ndarray, bh: np.ndarray, column: int, matched
     """The module doc's margins from the cheapest cost of ending in each matched (bm)
     and hidden (bh) node of the newest row; ``real`` as in ``confidence_from_dp``.
     ``cols``: the route column of each entry (-1: none) when only some are held, and
-    ``elsewhere`` what any column not held costs (a far alternative)."""
+    ``elsewhere`` the least a matched node of a column not held may cost (an alternative
+    to either answer)."""
     bm, bh = bm.astype(np.float64), bh.astype(np.float64)
     if cols is not None:
         bm, bh = np.where(cols >= 0, bm, np.inf), np.where(cols >= 0, bh, np.inf)
@@ -134,7 +136,7 @@ def confidence_from_margins(bm: np.ndarray, bh: np.ndarray, column: int, matched
         matched = matched and bool(real[column])
     cm, ch = bm.min(), bh.min()
     if not matched:
-        margin = cm - ch
+        margin = cm - ch if elsewhere is None else min(cm, elsewhere) - ch
     else:
         margin = ch - cm
         at = np.arange(bm.size) if cols is None else cols
@@ -207,11 +209,12 @@ class OnlineFlowMatcher:
 
     ``route_desc``: decoded float descriptors, or the route's stored uint8 codes with
     ``code_map`` (``route_vectors.CodeMap``): the route is then never expanded to floats.
-    ``FlowParams.candidates``: "all" (shipped) steps every route column every frame
-    (exact); "auto" steps only the columns the walk may be at -- those whose path cost
-    is within ``active_beam`` of the cheapest, where they can reach in one frame, and
-    around the ``index_candidates`` frames the route index finds most alike to the
-    frame (relocalization) -- so the work per frame follows the walk, not the route."""
+    ``FlowParams.candidates``: "auto" (shipped) steps only the columns whose nodes can
+    change an answer -- the matched tracks worth keeping (``_prune``), where they can
+    reach in one frame, and around the ``index_candidates`` frames the route index finds
+    most alike to the frame -- and keeps every column's off-route nodes as a step
+    function (``HiddenRow``), so the work per frame follows the walk, not the route;
+    "all" steps every route column every frame, the exact mode it is checked against."""
 
     def __init__(self, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
                  params: FlowParams | None = None, route_times: np.ndarray | None = None,
@@ -238,7 +241,10 @@ class OnlineFlowMatcher:
         self._std = RunningStandardizer(route_mean, route_std, p.prior_frames)
         self._entry = RouteEntry(p.entry_prior, p.entry_free, p.entry_after, p.window,
                                  p.entry_off_confidence, p.entry_fix_confidence)
-        self._sparse = p.candidates == "auto" and self._sub.n_sub > SPARSE_ABOVE
+        # the hidden row of columns not stepped is a step function of a constant hidden
+        # cost (a route with recording gaps has unrecorded columns: every column is stepped)
+        self._sparse = (p.candidates == "auto" and self._sub.n_sub > SPARSE_ABOVE
+                        and bool(np.all(self._hid == self._hid[0])))
         self._col_of_frame = np.flatnonzero(self.axis.real)  # graph column of each route frame
         self._t = 0
         self.reset()
@@ -257,6 +263,7 @@ class OnlineFlowMatcher:
         self._ptrs: deque[Pointers] = deque(maxlen=RECENT_ROWS - 1)
         self._views: deque[tuple[float, np.ndarray]] = deque(maxlen=VIEW_HISTORY)
         self._last_time: float | None = None
+        self._bg: HiddenRow | None = None  # sparse: the hidden row of every column
 
     def _view_before(self, timestamp: float) -> np.ndarray | None:
         """The view to compare this frame with for "standing still": the newest one at
@@ -304,6 +311,8 @@ class OnlineFlowMatcher:
             parts.append((held[:, None] + np.arange(k)[None, :]).ravel())
         if self._entry.active:  # a walk heading for the route's start may join it there
             parts.append(np.arange(2 * p.entry_free * u + 1))
+        if self._bg is not None:  # the cheapest off-route node is always stepped
+            parts.append(np.array([self._bg.cheapest_column()]))
         c = np.unique(np.concatenate(parts))
         return c[(c >= 0) & (c < self._sub.n_sub)], near
 
@@ -336,9 +345,12 @@ class OnlineFlowMatcher:
         d = np.rint(self._sub.spread_at(col_cost, at) * p.scale).astype(np.int64)
         hid = self._hid if at is None else self._hid[at]
         d = np.where(d < hid + 2 * self._sw, d, BIG)  # dominated: "off route" is cheaper
-        entry = self._entry.costs(self.axis.frame_of.size)
-        entry = np.zeros(d.size, np.int64) if entry is None else \
-            np.rint(self._sub.spread_at(entry, at) * p.scale).astype(np.int64)
+        entry_cols = self._entry.costs(self.axis.frame_of.size)
+        entry = np.zeros(d.size, np.int64) if entry_cols is None else \
+            np.rint(self._sub.spread_at(entry_cols, at) * p.scale).astype(np.int64)
+        # what joining costs where a track may be one frame on (the entry prior rises)
+        entry_ahead = entry if entry_cols is None or at is None else np.rint(self._sub.spread_at(
+            entry_cols, np.minimum(at + sc.shape[1] - 1, self._sub.n_sub - 1)) * p.scale).astype(np.int64)
         if real is not None:
             blocker = real < 0
             d[blocker], hid = BIG, np.where(blocker, BIG, hid)
@@ -346,66 +358,97 @@ class OnlineFlowMatcher:
         pace_cost = np.where(self._paces == 1.0, 0, int(round(p.pace_cost * dt * p.scale))).astype(np.int64)
         if self._state is None:
             st = first_row(d, hid, self._paces.size, pace_cost, entry)
-            self._h_all = int(np.rint(self.c * p.scale))
-            self._state = self._prune(StreamState(st.m, st.h, st.base, real))
+            self._state = StreamState(st.m, st.h, st.base, real)
+            if real is not None:
+                self._bg = HiddenRow.constant(self._sub.n_sub, self._hid[0] + pace_cost)
         else:
             prev, held = self._gather(real)
             st, ptr = advance(prev, d, hid, sc, self._sw, entry, pace_cost, self._pace_switch, self._cap)
             ptr.cols, ptr.held = real, held
+            st = StreamState(st.m, st.h, st.base, real)
+            if real is not None:
+                st = self._with_background(st, ptr, st.base - prev.base, sc.shape[1], pace_cost)
             self._ptrs.append(ptr)
-            # "off route all along", beside any column: what a column not held costs off route
-            self._h_all = self._h_all + int(np.rint(self.c * p.scale)) - (st.base - prev.base)
-            if self._cap is not None:
-                self._h_all = min(self._h_all, self._cap)
-            self._state = self._prune(StreamState(st.m, st.h, st.base, real))
-        return self._answer(z, sim, frames, near, col_cost, timestamp)
+            self._state = st
+        # the answer reads every node stepped this frame; only then are the ones that
+        # cannot change any later answer let go
+        res = self._answer(z, sim, frames, near, col_cost, timestamp)
+        self._state = self._prune(self._state, entry_ahead)
+        return res
 
     def _gather(self, real: np.ndarray | None) -> tuple[StreamState, np.ndarray | None]:
-        """The previous row's costs laid out on this step's columns: a column not held
-        costs the cap (or is out of reach without one), a blocker is out of reach."""
+        """The previous row's costs laid out on this step's columns: a matched node not
+        held costs the cap (or is out of reach without one), a hidden node not held what
+        the hidden row says (``HiddenRow``), a blocker is out of reach."""
         st = self._state
         if real is None and st.cols is None:
             return st, None
         cap = self._cap if self._cap is not None else BIG
         n_p, L = st.m.shape[0], real.size
-        m = np.full((n_p, L), cap, np.int64)
         pos = np.flatnonzero(real >= 0)
-        have = st.cols
-        # off route beside a column not held: hidden nodes step forward for free, so the
-        # cheapest off-route cost held at or before a column reaches it (and "off route
-        # all along" is always possible)
-        left = np.searchsorted(have, real[pos], side="right") - 1
-        run_min = np.minimum.accumulate(st.h.min(axis=0)) if have.size else np.zeros(0, np.int64)
-        fill = np.where(left >= 0, run_min[np.maximum(left, 0)], self._h_all) if have.size else \
-            np.full(pos.size, self._h_all)
-        h = np.full((n_p, L), min(cap, self._h_all), np.int64)
-        h[:, pos] = np.minimum(np.minimum(fill, self._h_all), cap)[None, :]
-        idx = np.searchsorted(have, real[pos])
-        idx = np.minimum(idx, have.size - 1)
-        found = have[idx] == real[pos]
-        m[:, pos[found]] = st.m[:, idx[found]]
-        h[:, pos[found]] = st.h[:, idx[found]]
+        m = np.full((n_p, L), BIG, np.int64)
+        h = np.full((n_p, L), BIG, np.int64)
+        m[:, pos] = cap
+        h[:, pos] = np.minimum(self._bg.at(real[pos]), cap)
         held = np.zeros(L, bool)
-        held[pos[found]] = True
-        m[:, real < 0] = BIG
-        h[:, real < 0] = BIG
+        have = st.cols
+        if have.size:
+            idx = np.minimum(np.searchsorted(have, real[pos]), have.size - 1)
+            found = have[idx] == real[pos]
+            m[:, pos[found]] = st.m[:, idx[found]]
+            h[:, pos[found]] = st.h[:, idx[found]]
+            held[pos[found]] = True
         return StreamState(m, h, st.base, real), held
 
-    def _prune(self, st: StreamState) -> StreamState:
-        """Keep the columns within ``active_beam`` of the cheapest node (sparse only)."""
+    def _with_background(self, st: StreamState, ptr: Pointers, lo: int, k: int,
+                         pace_cost: np.ndarray) -> StreamState:
+        """Advance the hidden row of every column by the same frame (``HiddenRow.step``;
+        ``lo``: what ``advance`` took off), give each stepped column the hidden cost the
+        row offers where it is cheaper (a path from a column not stepped: followed back
+        as a jump), then fold the stepped columns' hidden costs into the row."""
+        bg = self._bg.step(k, self._hid[0] + pace_cost - lo, self._cap,
+                           self._pace_switch if self._paces.size > 1 else None)
+        real = st.cols
+        ok = real >= 0
+        hb = np.where(ok[None, :], bg.at(np.where(ok, real, 0)), BIG)
+        take = hb < st.h
+        h = np.where(take, hb, st.h)
+        ptr.jump_h = take if ptr.jump_h is None else ptr.jump_h | take
+        self._bg = bg.fold(real[ok], h[:, ok])
+        return StreamState(st.m, h, st.base, real)
+
+    def _prune(self, st: StreamState, entry_ahead: np.ndarray) -> StreamState:
+        """Keep only the columns whose matched nodes can change a later answer (sparse
+        only). A column not held starts the next frame from the hidden row, so a matched
+        node is worth keeping while its own track is cheaper than joining the route there
+        from the hidden node beside it (plus the switch cost and the entry cost a frame
+        on): otherwise every path through it is matched by one through that hidden node.
+        No bound on how far above the cheapest node it is: a track far above it may
+        still become the answer (a walk begun before the route rejoins it at its start
+        through a track that starts about 5 units above the off-route node beside the
+        far end). Hidden costs live on in the hidden row (``_with_background``)."""
         if st.cols is None:
             return st
-        real = st.cols >= 0
-        bm, bh = st.m.min(axis=0), st.h.min(axis=0)
-        lo = min(int(bm[real].min()), int(bh[real].min()))
-        beam = lo + int(round(self.params.active_beam * self.params.scale))
-        # every matched node that may still be the answer is kept; off-route nodes only
-        # near the best node (elsewhere they are what ``_gather`` fills in: off route
-        # for a long time costs the same beside every column)
-        _, best, _ = st.best()
-        near = np.abs(st.cols - best) <= self.params.active_frames * self._sub.u
-        keep = real & ((bm <= beam) | ((bh <= beam) & near))
+        worth = st.m < st.h + self._sw + entry_ahead[None, :]
+        if self._cap is not None:
+            worth &= st.m < self._cap
+        keep = (st.cols >= 0) & worth.any(axis=0)
         return StreamState(st.m[:, keep], st.h[:, keep], st.base, st.cols[keep])
+
+    def _elsewhere(self, near: np.ndarray | None, col_cost: np.ndarray) -> int | None:
+        """Sparse only: about the least a matched node of a column not stepped this frame
+        can cost (the position margin's alternatives there). Such a node joins from an
+        off-route node (at least the cheapest, ``HiddenRow.min``) with a distance no
+        smaller than the largest the index proposed (the index puts the route's nearest
+        frames first). Taking the cheapest off-route node anywhere, not only far from
+        the answer, keeps the margin on the low side: a confidence at most what stepping
+        every column gives (a far-only bound was up to 0.07 above it on a synthetic
+        route, where the index misses some of the nearest frames)."""
+        if near is None:
+            return None
+        d_far = float(col_cost[self._col_of_frame[near]].max()) if near.size else self.c
+        low = self._bg.min() + self._sw + int(np.rint((d_far - self.c) * self.params.scale))
+        return max(0, low) if self._cap is None else max(0, min(low, self._cap))
 
     def _answer(self, z, sim, frames, near, col_cost, timestamp) -> MatchResult:
         p, st = self.params, self._state
@@ -414,7 +457,7 @@ class OnlineFlowMatcher:
         k_sub = (p.k_plus_1 - 1) * self._sub.u + 1
         recorded = None if self._recorded is None else self._recorded[st.cols if st.cols is not None else slice(None)]
         conf = confidence_from_margins(bm, bh, st.index_of(sub), on, k_sub, p.scale, p.confidence_tau,
-                                       recorded, st.cols, self._cap if st.cols is not None else None)
+                                       recorded, st.cols, self._elsewhere(near, col_cost))
         col = self._sub.column(sub, col_cost)
         j = self.axis.route_index(col, on)
         self._entry.observe(j is not None, conf)

@@ -87,15 +87,18 @@ class FlowParams:
         P 0.88; 4 / 0.2 / 1.5: 0.895; whole frames with paces 0.5..2 in halves, the
         sliding window's: 0.85). On that set: 2x walk F1 0.70 -> 0.91, 0.5x 0.74 ->
         0.94, 0.67x 0.64 -> 0.98, 1x 0.995 unchanged.
-    ``candidates``: "all" (shipped) steps every route column every frame, exactly the
-        recursion tested against OR-Tools. "auto" steps only the columns the walk may be
-        at (``active_beam`` of the cheapest node, ``active_frames`` of off-route nodes
-        around the best one, and ``index_window`` frames around the ``index_candidates``
-        frames the route's PCA index finds most alike), for routes of more than
-        ``online.SPARSE_ABOVE`` columns. Not shipped: it matched "all" on every honest
-        walk of Gardens Point day and Nordland (26 walks, same F1 to the digit) but
-        Nordland with its first third removed fell 0.955 -> 0.645, because off-route
-        nodes of columns it does not hold are only estimated (docs/performance.md).
+    ``candidates``: "auto" (shipped) steps, on a route of more than
+        ``online.SPARSE_ABOVE`` columns, only the columns whose nodes can change an
+        answer: the matched tracks that are cheaper than joining the route from the
+        off-route node beside them, where they can reach in one frame, and
+        ``index_window`` frames around the ``index_candidates`` frames the route's PCA
+        index finds most alike to the frame (where a new track may start). The off-route
+        nodes of every other column are kept exactly, as a step function
+        (``match/hidden_row.py``). "all" steps every column (the recursion tested against
+        OR-Tools): the exact mode "auto" is checked against. Same answers on every honest
+        walk (52) and accuracy pair (8) but one frame (docs/performance.md); 20 and 2:
+        the first sparse version's values, not tuned (with 200 candidates, every
+        Gardens Point frame, no answer changed).
     ``pace_prior``: offline matcher only: cost added to a whole walk explained at a pace
         other than 1.
     ``pace_cost``: online: cost per walk second of a track at a pace other than the
@@ -194,15 +197,11 @@ class FlowParams:
                                      **_COST)
     confidence_tau: float = setting(0.2, "distance units of the confidence scale", lo=0, lo_open=True, hi=100)
     subdivide: int = setting(6, "route columns per recorded frame", lo=1, hi=60)
-    candidates: Literal["auto", "all"] = setting("all",
-                                                 "all = step every route column; auto = only likely ones")
-    active_beam: float = setting(3.0, "candidates auto: columns within this cost of the cheapest stay active",
-                                 **_COST)
+    candidates: Literal["auto", "all"] = setting("auto", "auto = step only the columns that can change "
+                                                 "an answer; all = every route column (exact check)")
     index_candidates: int = setting(20, "candidates auto: route frames the PCA index proposes",
                                     lo=1, hi=100_000)
     index_window: int = setting(2, "candidates auto: frames kept around each proposed one", lo=0, hi=100_000)
-    active_frames: int = setting(100, "candidates auto: off-route frames kept around the best one",
-                                 lo=1, hi=100_000)
     still_baseline_s: float = setting(1.0, '"repeats its view" compares with the frame this many seconds back',
                                       lo=0, hi=3600)
     still_stand: float = setting(0.0, "how much a repeated view charges walking on (0 free, 1 stand-still)",

@@ -83,6 +83,28 @@ def shift_min(b: np.ndarray, sc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.minimum(best, BIG), arg
 
 
+def window_min(b: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """``shift_min`` with free steps: min over ``0 <= s < k`` of ``b[:, j - s]`` and the
+    smallest such s, by doubling windows (log k passes instead of k)."""
+    p, n = b.shape
+    k = max(1, min(int(k), n))
+    best, arg = b.copy(), np.zeros((p, n), np.int64)
+    w = 1
+    while 2 * w <= k:  # windows of width w -> 2w: [j - 2w + 1, j] = [j - w + 1, j] u [j - 2w + 1, j - w]
+        cand, carg = best[:, :-w], arg[:, :-w] + w
+        better = cand < best[:, w:]
+        best[:, w:] = np.where(better, cand, best[:, w:])
+        arg[:, w:] = np.where(better, carg, arg[:, w:])
+        w *= 2
+    if w < k:  # two overlapping windows of width w cover [j - k + 1, j]; ties keep the nearer
+        o = k - w
+        cand, carg = best[:, :-o], arg[:, :-o] + o
+        better = cand < best[:, o:]
+        best[:, o:] = np.where(better, cand, best[:, o:])
+        arg[:, o:] = np.where(better, carg, arg[:, o:])
+    return np.minimum(best, BIG), arg.astype(np.uint8)
+
+
 @dataclass
 class Pointers:
     """How each node of one row was reached: the advance ``s`` from the previous row
@@ -154,12 +176,12 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
     column; ``sc`` (P, K) the motion prior; ``pace_cost`` (P,) this frame's price of
     each pace; ``pace_switch`` (P, P) integer cost of a track at one pace continuing at
     another, None = paces never exchange; ``relocalize`` None = no cap."""
-    free = np.zeros((sc.shape[0], sc.shape[1]), np.int64)
+    k = sc.shape[1]
     mm, a_mm = shift_min(st.m, sc)
-    hm, a_hm = shift_min(st.h + switch, free)
-    hm = hm + entry[None, :]
-    mh, a_mh = shift_min(st.m + switch, free)
-    hh, a_hh = shift_min(st.h, free)
+    hh, a_hh = window_min(st.h, k)
+    hm, a_hm = np.minimum(hh + switch, BIG) + entry[None, :], a_hh
+    mh, a_mh = window_min(st.m, k)
+    mh = np.minimum(mh + switch, BIG)
     from_m = mm <= hm
     m = np.minimum(d[None, :] + np.where(from_m, mm, hm), BIG)
     s_m = np.where(from_m, a_mm, a_hm)
@@ -186,15 +208,14 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
 
 def _take_over(x: np.ndarray, src: np.ndarray, switch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each pace's node may take another pace's cost at the same node plus
-    ``switch[from, to]``; returns the costs and, per node, the pace it now continues."""
-    out, arg = x.copy(), src.copy()
-    for q in range(x.shape[0]):
-        for p in range(x.shape[0]):
-            if p != q:
-                cand = x[q] + switch[q, p]
-                take = cand < out[p]
-                out[p] = np.where(take, cand, out[p])
-                arg[p] = np.where(take, q, arg[p])
+    ``switch[from, to]``; returns the costs and, per node, the pace it now continues
+    (on a tie a node keeps its own pace, then the lowest pace that gives the cost)."""
+    cand = x[:, None, :] + switch[:, :, None]  # (from, to, N)
+    q = np.argmin(cand, axis=0)  # lowest "from" on ties
+    out = np.take_along_axis(cand, q[None], axis=0)[0]
+    own = x <= out  # switch[p, p] == 0: the own pace gives the minimum
+    out = np.where(own, x, out)
+    arg = np.where(own, src, q.astype(src.dtype))
     return out, arg
 
 

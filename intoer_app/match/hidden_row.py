@@ -1,0 +1,94 @@
+"""The off-route (hidden) nodes of the whole route, kept as a step function.
+
+The streaming recursion (``match/stream.py``) gives a hidden node of the new row
+
+    h'[j] = c + min( min_{s < K} h[j - s], min_s m[j - s] + switch )
+
+Far from any matched track only the first term counts, and it is a running minimum over
+the K columns behind ``j``: the off-route cost beside the route is flat over long
+stretches (every column "off route all along" costs the same), lower where a walker left
+the route recently, and that lower stretch grows K - 1 columns a frame, the most a path
+may advance. So the hidden row of every column is held as a few constant pieces, and one
+frame of the recursion moves each piece's right end K - 1 columns: the exact hidden costs
+of columns the sparse matcher does not step (``online.OnlineFlowMatcher``, candidates
+"auto"), in work that follows the number of pieces, not the route's length.
+
+One row per pace track, sharing the pieces' starts, and one frame also lets each pace
+take over another's cost at the pace-switch price, as ``stream.advance`` does: so these
+are the very costs stepping every column gives. Values are integers on the matcher's
+relative scale (``stream.StreamState``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class HiddenRow:
+    """Piece ``i`` covers columns ``starts[i]`` up to ``starts[i + 1]`` (the last up to
+    ``n``) at cost ``values[p, i]`` for pace track ``p``; ``starts[0] == 0``."""
+
+    starts: np.ndarray  # (S,) int64, increasing
+    values: np.ndarray  # (P, S) int64
+    n: int
+
+    @classmethod
+    def constant(cls, n: int, values: np.ndarray) -> "HiddenRow":
+        """Every column at ``values[p]`` for pace ``p``."""
+        return cls(np.zeros(1, np.int64), np.asarray(values, np.int64).reshape(-1, 1), int(n))
+
+    def _piece(self, cols: np.ndarray) -> np.ndarray:
+        return np.maximum(np.searchsorted(self.starts, np.asarray(cols, np.int64), side="right") - 1, 0)
+
+    def at(self, cols: np.ndarray) -> np.ndarray:
+        """(P, len(cols)) costs of the columns ``cols`` (any order)."""
+        return self.values[:, self._piece(cols)]
+
+    def min(self) -> int:
+        return int(self.values.min())
+
+    def cheapest_column(self) -> int:
+        return int(self.starts[int(np.argmin(self.values.min(axis=0)))])
+
+    def step(self, k: int, add: np.ndarray, cap: int | None, switch: np.ndarray | None) -> "HiddenRow":
+        """One frame: every column takes the cheapest of the ``k`` columns at or behind it
+        (per pace), plus ``add[p]`` (the hidden cost and the pace's price, less what the row
+        was shifted by), then each pace may take another's cost plus ``switch[from, to]``;
+        capped."""
+        ends = np.append(self.starts[1:], self.n) + (k - 1)
+        x = np.unique(np.concatenate([self.starts, ends[ends < self.n]]))
+        lo, hi = self._piece(np.maximum(x - (k - 1), 0)), self._piece(x)
+        v = self.values[:, hi]
+        for t in range(int((hi - lo).max()) if x.size else 0):  # pieces inside the window
+            v = np.minimum(v, self.values[:, np.minimum(lo + t, hi)])
+        v = v + np.asarray(add, np.int64)[:, None]
+        if switch is not None and v.shape[0] > 1:
+            v = (v[:, None, :] + switch[:, :, None]).min(axis=0)
+        if cap is not None:
+            v = np.minimum(v, cap)
+        return _merged(x, v, self.n)
+
+    def fold(self, cols: np.ndarray, values: np.ndarray) -> "HiddenRow":
+        """The row with ``values`` (P, len(cols)) at the sorted columns ``cols`` where they
+        are cheaper."""
+        cols, values = np.asarray(cols, np.int64), np.asarray(values, np.int64)
+        lower = (values < self.at(cols)).any(axis=0)
+        if not lower.any():
+            return self
+        c, v = cols[lower], values[:, lower]
+        x = np.unique(np.concatenate([self.starts, c, c + 1]))
+        x = x[x < self.n]
+        out = self.at(x)
+        j = np.searchsorted(x, c)
+        out[:, j] = np.minimum(out[:, j], v)
+        return _merged(x, out, self.n)
+
+
+def _merged(x: np.ndarray, v: np.ndarray, n: int) -> HiddenRow:
+    """Pieces at sorted starts ``x`` (x[0] == 0), (P, S) values, equal neighbours joined."""
+    keep = np.ones(x.size, bool)
+    keep[1:] = (v[:, 1:] != v[:, :-1]).any(axis=0)
+    return HiddenRow(x[keep].astype(np.int64), v[:, keep].astype(np.int64), n)
