@@ -83,8 +83,10 @@ def test_sparse_answers_a_walk_begun_before_the_route_as_every_column_does():
     query = np.concatenate([before, route[truth] + rng.normal(0, 0.3, (truth.size, route.shape[1]))])
     a, b, some = _both(route, mean, std, query.astype(np.float32), np.arange(len(query), dtype=float))
     assert [r.route_index for r in a] == [r.route_index for r in b]
-    # never more confident than the exact margins: a lower bound stands in for columns not stepped
+    # never more confident than the exact margins (a lower bound stands in for the
+    # columns not stepped), and not far below them
     assert all(y.confidence <= x.confidence + 1e-9 for x, y in zip(a, b))
+    assert max(x.confidence - y.confidence for x, y in zip(a, b)) < 0.25
     on = [r.route_index for r in b[60:]]
     assert sum(x is not None and abs(x - t) <= 2 for x, t in zip(on, truth)) >= 0.9 * truth.size
     assert some._state.m.shape[1] < some._sub.n_sub / 4  # it really steps few columns

@@ -29,7 +29,7 @@ DEFAULT_LENGTHS = ("1k", "10k")
 NORDLAND_SOURCE = "routes tiled and perturbed from real Nordland descriptors"
 DEMO_SOURCE = "routes tiled and perturbed from synthetic demo-street descriptors (Nordland dataset absent)"
 PER_LENGTH = ("route_frames", "match_ms_p50", "match_ms_p95", "match_pushes", "match_warmup",
-              "peak_rss_mb", "rss_after_load_mb", "route_load_s", "route_build_s")
+              "match_warmup_s", "peak_rss_mb", "rss_after_load_mb", "route_load_s", "route_build_s")
 
 
 def default_datasets() -> Path:
@@ -152,8 +152,9 @@ def run_bench(data: BenchData, work: Path, *, lengths: dict[str, int], pushes: i
     window = int(getattr(FlowParams(), "window", 0) or 0)
     res.update({"route_source": data.route_source, "route_tile_frames": int(len(data.route_codes)),
                 "route_jitter_levels": jitter, "route_seed": seed, "match_threads": 1,
-                "match_timing": f"matcher.push after {window} untimed warm-up pushes (the window fills), "
-                                "fresh subprocess per length, BLAS/OpenMP at 1 thread",
+                "match_timing": f"matcher.push after {window} warm-up pushes, timed apart as "
+                                "match_warmup_s (the first frame steps every route column: the free "
+                                "start), fresh subprocess per length, BLAS/OpenMP at 1 thread",
                 "query_frames": int(len(data.query_codes)), "max_seconds": max_seconds})
     blas = []
     if data.gp_query_codes is not None:
@@ -208,13 +209,13 @@ def format_table(res: dict, labels: list[str]) -> str:
              f"match: {res['route_source']}; queries: {res['query_frames']} frames; "
              f"{res['match_threads']} thread (BLAS {res['blas_threads']})",
              f"  {'route':<6} {'frames':>7} {'pushes':>6} {'p50 ms':>9} {'p95 ms':>9} {'peak RSS':>9} "
-             f"{'load s':>7}  note"]
+             f"{'load s':>7} {'start s':>7}  note"]
     for label in ["gp200", *labels]:
         g = lambda k: res.get(f"{k}_{label}")  # noqa: E731
         err = g("error") or ""
         lines.append(f"  {label:<6} {_f(g('route_frames'), 'd'):>7} {_f(g('match_pushes'), 'd'):>6} "
                      f"{_f(g('match_ms_p50'), '.1f'):>9} {_f(g('match_ms_p95'), '.1f'):>9} "
-                     f"{_f(g('peak_rss_mb'), '.0f', ' MB'):>9} {_f(g('route_load_s'), '.2f'):>7}  {err}")
+                     f"{_f(g('peak_rss_mb'), '.0f', ' MB'):>9} {_f(g('route_load_s'), '.2f'):>7} {_f(g('match_warmup_s'), '.2f'):>7}  {err}")
     lines += [f"route file: {_f(res['route_bytes_per_frame'] / 1024 if res['route_bytes_per_frame'] else None, '.1f')}"
               f" KB per frame ({res['route_bytes_source']})",
               f"loop: {_f(res['loop_fps'], '.1f')} frames/s over {res['loop_frames']} frames "

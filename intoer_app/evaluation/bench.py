@@ -308,24 +308,28 @@ def measure_route(route_path: Path, queries: np.ndarray, pushes: int, warmup: in
     load_s = time.perf_counter() - t0
     rss_load, _ = rss_mb()
     matcher = pipe.core.matcher
-    descs = emb.decode(np.asarray(queries, np.uint8))
+    queries = np.asarray(queries, np.uint8)  # decoded one at a time, as a live walk does
     ms: list[float] = []
+    warm_s = 0.0
     stopped = None
     for k in range(warmup + pushes):
         last = ms[-1] / 1000.0 if ms else 0.0
         if time.perf_counter() - t_start + last > budget_s:
             stopped = f"stopped at push {k} of {warmup + pushes}: time budget {budget_s:.0f} s"
             break
-        d = np.ascontiguousarray(descs[k % len(descs)], np.float32)
+        d = np.ascontiguousarray(emb.decode(queries[k % len(queries)][None])[0], np.float32)
         t0 = time.perf_counter()
         matcher.push(d, k / FPS)
         dt = 1000.0 * (time.perf_counter() - t0)
         if k >= warmup:
             ms.append(dt)
+        else:
+            warm_s += dt / 1000.0
     p50, p95 = percentiles(ms)
     _, peak = rss_mb()
     return {"frames": int(len(pipe.route.codes)), "route_load_s": load_s, "rss_after_load_mb": rss_load,
             "match_ms_p50": p50, "match_ms_p95": p95, "pushes": len(ms), "warmup": warmup,
+            "match_warmup_s": warm_s,
             "peak_rss_mb": peak, "blas_threads": blas_threads(), "stopped": stopped,
             "error": None if ms else (stopped or "no push timed")}
 

@@ -86,3 +86,42 @@ def similarity_png(path: Path | str, sim: np.ndarray, gt: GroundTruth | None = N
     cv2.putText(pad, "x: route frame  y: query frame  green: GT  red: matched", (4, 16), _FONT,
                 0.4 if W >= 380 else 0.3, (0, 0, 0), 1)
     return _write(Path(path), np.vstack([pad, img]))
+
+
+def loglog_png(path: Path | str, series: dict[str, tuple[np.ndarray, np.ndarray]], x_label: str,
+               y_label: str, title: str = "") -> Path:
+    """``series``: name -> (x, y) with positive values, drawn on log-log axes (decades
+    gridded): a growth law reads as a slope (1 = linear)."""
+    w, h, m = 560, 440, 60
+    img = np.full((h, w, 3), 255, np.uint8)
+    xs = np.concatenate([np.asarray(x, float) for x, _ in series.values()])
+    ys = np.concatenate([np.asarray(y, float) for _, y in series.values()])
+    lx = np.floor(np.log10(xs.min())), np.ceil(np.log10(xs.max()))
+    ly = np.floor(np.log10(ys.min())), np.ceil(np.log10(ys.max()))
+    x0, y0, x1, y1 = m, h - m, w - 20, 30
+
+    def px(x: float, y: float) -> tuple[int, int]:
+        fx = (np.log10(x) - lx[0]) / max(lx[1] - lx[0], 1)
+        fy = (np.log10(y) - ly[0]) / max(ly[1] - ly[0], 1)
+        return int(round(x0 + fx * (x1 - x0))), int(round(y0 - fy * (y0 - y1)))
+
+    for e in range(int(lx[0]), int(lx[1]) + 1):
+        cv2.line(img, px(10.0 ** e, 10.0 ** ly[0]), px(10.0 ** e, 10.0 ** ly[1]), (225, 225, 225), 1)
+        cv2.putText(img, f"1e{e}", (px(10.0 ** e, 10.0 ** ly[0])[0] - 12, y0 + 18), _FONT, 0.4, (0, 0, 0), 1)
+    for e in range(int(ly[0]), int(ly[1]) + 1):
+        cv2.line(img, px(10.0 ** lx[0], 10.0 ** e), px(10.0 ** lx[1], 10.0 ** e), (225, 225, 225), 1)
+        cv2.putText(img, f"1e{e}", (x0 - 40, px(10.0 ** lx[0], 10.0 ** e)[1] + 4), _FONT, 0.4, (0, 0, 0), 1)
+    cv2.rectangle(img, px(10.0 ** lx[0], 10.0 ** ly[0]), px(10.0 ** lx[1], 10.0 ** ly[1]), (0, 0, 0), 1)
+    cv2.putText(img, x_label, ((x0 + x1) // 2 - 40, h - 14), _FONT, 0.5, (0, 0, 0), 1)
+    cv2.putText(img, y_label, (4, 20), _FONT, 0.5, (0, 0, 0), 1)
+    if title:
+        cv2.putText(img, title[:60], (x0 + 90, 20), _FONT, 0.45, (0, 0, 0), 1)
+    colours = [(40, 40, 220), (200, 90, 20), (30, 150, 30), (150, 30, 150)]
+    for k, (name, (x, y)) in enumerate(series.items()):
+        col = colours[k % len(colours)]
+        pts = np.array([px(float(a), float(b)) for a, b in zip(x, y)], np.int32)
+        cv2.polylines(img, [pts], False, col, 2, cv2.LINE_AA)
+        for p in pts:
+            cv2.circle(img, (int(p[0]), int(p[1])), 4, col, -1, cv2.LINE_AA)
+        cv2.putText(img, name[:40], (x0 + 10, y1 + 20 + 18 * k), _FONT, 0.45, col, 1)
+    return _write(Path(path), img)

@@ -264,6 +264,11 @@ class OnlineFlowMatcher:
         self._views: deque[tuple[float, np.ndarray]] = deque(maxlen=VIEW_HISTORY)
         self._last_time: float | None = None
         self._bg: HiddenRow | None = None  # sparse: the hidden row of every column
+        # sparse: about the least a matched node of a column not stepped can cost, the
+        # confidence margins' stand-in for those columns. Taking the cheapest off-route
+        # node anywhere keeps it low: a sparse answer is no more confident than stepping
+        # every column makes it, as long as the index proposes the route's nearest frames
+        self._unseen = 0
 
     def _view_before(self, timestamp: float) -> np.ndarray | None:
         """The view to compare this frame with for "standing still": the newest one at
@@ -300,21 +305,25 @@ class OnlineFlowMatcher:
         return sc
 
     def _candidates(self, zq: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-        """Sub-columns to step this frame (see the class doc), and the index's frames."""
+        """The layout of the sub-columns to step this frame (see the class doc), and the
+        index's frames."""
         p, u = self.params, self._sub.u
         near = self.route.nearest(zq, p.index_candidates)
         centre = self._col_of_frame[near] * u
         w = p.index_window * u
-        parts = [(centre[:, None] + np.arange(-w, w + 1)[None, :]).ravel()]
-        if self._state is not None:
+        starts, ends = [centre - w], [centre + w + 1]
+        if self._state is not None:  # where the tracks held can reach in one frame
             held = self._state.cols[self._state.cols >= 0]
-            parts.append((held[:, None] + np.arange(k)[None, :]).ravel())
+            starts.append(held)
+            ends.append(held + k)
         if self._entry.active:  # a walk heading for the route's start may join it there
-            parts.append(np.arange(2 * p.entry_free * u + 1))
+            starts.append(np.zeros(1, np.int64))
+            ends.append(np.array([2 * p.entry_free * u + 1]))
         if self._bg is not None:  # the cheapest off-route node is always stepped
-            parts.append(np.array([self._bg.cheapest_column()]))
-        c = np.unique(np.concatenate(parts))
-        return c[(c >= 0) & (c < self._sub.n_sub)], near
+            c = self._bg.cheapest_column()
+            starts.append(np.array([c]))
+            ends.append(np.array([c + 1]))
+        return spans_layout(np.concatenate(starts), np.concatenate(ends), k, self._sub.n_sub), near
 
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
         p = self.params
@@ -324,10 +333,16 @@ class OnlineFlowMatcher:
         dt, spacing = self._elapsed(timestamp)
         sc = self._steps(dt, spacing, new)
         if self._sparse:
-            cand, near = self._candidates(z, sc.shape[1])
-            if self._state is None:  # the paper's free start: every column, once
-                cand = np.arange(self._sub.n_sub)
-            real = layout(cand, sc.shape[1])
+            real, near = self._candidates(z, sc.shape[1])
+            if self._state is None:
+                # the paper's free start: a track may begin anywhere at the first frame
+                # without the switch cost, so the first frame steps every column (a
+                # first frame of the index's columns only -- every later track joining
+                # from off the route -- answered a walk begun 596 frames before the
+                # Nordland route differently in 30 frames, F1 0.943 against 0.955, and
+                # starting every track with the switch cost in both modes lost 0.02-0.05
+                # F1 on the night pairs, whose thin margins need the free start)
+                real = np.arange(self._sub.n_sub)
         else:
             real, near = None, None
         # distances of the frames this step needs (all of them when stepping every column)
@@ -356,6 +371,8 @@ class OnlineFlowMatcher:
             d[blocker], hid = BIG, np.where(blocker, BIG, hid)
             entry[blocker] = 0
         pace_cost = np.where(self._paces == 1.0, 0, int(round(p.pace_cost * dt * p.scale))).astype(np.int64)
+        # sparse: the distance a column the index did not propose has at least
+        d_far = None if near is None else int(np.rint(col_cost[self._col_of_frame[near]].max() * p.scale))
         if self._state is None:
             st = first_row(d, hid, self._paces.size, pace_cost, entry)
             self._state = StreamState(st.m, st.h, st.base, real)
@@ -367,9 +384,16 @@ class OnlineFlowMatcher:
             ptr.cols, ptr.held = real, held
             st = StreamState(st.m, st.h, st.base, real)
             if real is not None:
-                st = self._with_background(st, ptr, st.base - prev.base, sc.shape[1], pace_cost)
+                lo = st.base - prev.base
+                st = self._with_background(st, ptr, lo, sc.shape[1], pace_cost)
             self._ptrs.append(ptr)
             self._state = st
+        if real is not None:
+            # a matched node of a column not stepped joins from an off-route node (at
+            # least the cheapest) at a distance no smaller than the index's farthest
+            self._unseen = self._bg.min() + self._sw + d_far - int(self._hid[0])
+            if self._cap is not None:
+                self._unseen = min(self._unseen, self._cap)
         # the answer reads every node stepped this frame; only then are the ones that
         # cannot change any later answer let go
         res = self._answer(z, sim, frames, near, col_cost, timestamp)
@@ -435,21 +459,6 @@ class OnlineFlowMatcher:
         keep = (st.cols >= 0) & worth.any(axis=0)
         return StreamState(st.m[:, keep], st.h[:, keep], st.base, st.cols[keep])
 
-    def _elsewhere(self, near: np.ndarray | None, col_cost: np.ndarray) -> int | None:
-        """Sparse only: about the least a matched node of a column not stepped this frame
-        can cost (the position margin's alternatives there). Such a node joins from an
-        off-route node (at least the cheapest, ``HiddenRow.min``) with a distance no
-        smaller than the largest the index proposed (the index puts the route's nearest
-        frames first). Taking the cheapest off-route node anywhere, not only far from
-        the answer, keeps the margin on the low side: a confidence at most what stepping
-        every column gives (a far-only bound was up to 0.07 above it on a synthetic
-        route, where the index misses some of the nearest frames)."""
-        if near is None:
-            return None
-        d_far = float(col_cost[self._col_of_frame[near]].max()) if near.size else self.c
-        low = self._bg.min() + self._sw + int(np.rint((d_far - self.c) * self.params.scale))
-        return max(0, low) if self._cap is None else max(0, min(low, self._cap))
-
     def _answer(self, z, sim, frames, near, col_cost, timestamp) -> MatchResult:
         p, st = self.params, self._state
         pace, sub, on = st.best()
@@ -457,7 +466,7 @@ class OnlineFlowMatcher:
         k_sub = (p.k_plus_1 - 1) * self._sub.u + 1
         recorded = None if self._recorded is None else self._recorded[st.cols if st.cols is not None else slice(None)]
         conf = confidence_from_margins(bm, bh, st.index_of(sub), on, k_sub, p.scale, p.confidence_tau,
-                                       recorded, st.cols, self._elsewhere(near, col_cost))
+                                       recorded, st.cols, None if st.cols is None else max(self._unseen, 0))
         col = self._sub.column(sub, col_cost)
         j = self.axis.route_index(col, on)
         self._entry.observe(j is not None, conf)
@@ -469,9 +478,10 @@ class OnlineFlowMatcher:
         if near is None:
             best, similarity = int(np.argmax(sim)), float(sim[frame]) if frame >= 0 else 0.0
         else:
-            got = dict(zip(frames.tolist(), sim.tolist()))
-            best = max(near.tolist(), key=lambda f: got.get(f, -2.0))
-            similarity = float(got.get(frame, 0.0)) if frame >= 0 else 0.0
+            # ``frames`` is sorted and holds every frame the index proposed
+            best = int(near[int(np.argmax(sim[np.searchsorted(frames, near)]))])
+            k = int(np.searchsorted(frames, frame))
+            similarity = float(sim[k]) if frame >= 0 and k < frames.size and frames[k] == frame else 0.0
         res = MatchResult(
             query_index=self._t,
             route_index=j,
@@ -488,18 +498,27 @@ class OnlineFlowMatcher:
         return [self.push(x) for x in np.asarray(descs, np.float32)]
 
 
-def layout(cand: np.ndarray, k: int) -> np.ndarray:
-    """Sorted candidate columns -> the compact layout one step runs on: runs of
-    columns less than ``k`` apart are joined (a path may step between them), other runs
-    are kept apart by ``k`` blockers (-1), which no step can cross."""
-    if cand.size == 0:
-        return cand
-    gap = np.diff(cand)
-    fill = [np.arange(a + 1, b) for a, b, g in zip(cand[:-1], cand[1:], gap) if 1 < g <= k]
-    c = np.unique(np.concatenate([cand] + fill)) if fill else cand
-    breaks = np.flatnonzero(np.diff(c) > 1) + 1
-    runs = np.split(c, breaks)
-    out = [runs[0]]
-    for r in runs[1:]:
-        out += [np.full(k, -1, np.int64), r]
-    return np.concatenate(out).astype(np.int64)
+def spans_layout(starts: np.ndarray, ends: np.ndarray, k: int, n: int) -> np.ndarray:
+    """Column spans ``[starts[i], ends[i])`` (any order, clipped to ``0..n``) -> the compact
+    layout one step runs on: spans less than ``k`` columns apart are joined (a path may
+    step between them), the others are kept apart by ``k`` blockers (-1), which no step
+    can cross."""
+    a, b = np.clip(starts, 0, n), np.clip(ends, 0, n)
+    keep = b > a
+    a, b = a[keep], b[keep]
+    if a.size == 0:
+        return np.zeros(0, np.int64)
+    order = np.argsort(a, kind="stable")
+    a, b = a[order], np.maximum.accumulate(b[order])
+    new_run = np.ones(a.size, bool)
+    new_run[1:] = a[1:] - b[:-1] >= k  # a gap of k or more columns: a separate run
+    lo = a[new_run]
+    hi = np.maximum.reduceat(b, np.flatnonzero(new_run))
+    size = hi - lo
+    width = size + k
+    width[-1] = size[-1]  # k blockers after every run but the last
+    first = np.concatenate([[0], np.cumsum(width)[:-1]])
+    total = int(width.sum())
+    rid = np.repeat(np.arange(lo.size), width)
+    off = np.arange(total) - first[rid]
+    return np.where(off < size[rid], lo[rid] + off, -1).astype(np.int64)

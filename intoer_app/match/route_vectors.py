@@ -28,7 +28,7 @@ import numpy as np
 from intoer_app.match.hidden_cost import far_cosine_spread_vectors
 from intoer_app.match.similarity import _EPS
 
-CHUNK = 2048  # rows converted to float at a time
+CHUNK = 512  # rows converted to float at a time (16 MB of floats at 8192 dimensions)
 INDEX_DIMS = 128
 PCA_ROWS = 2048
 
@@ -107,8 +107,7 @@ class RouteVectors:
             return
         self.norm = np.empty(len(self.rows), np.float32)
         for i in range(0, len(self.rows), CHUNK):
-            x = self.a + self.rows[i:i + CHUNK].astype(np.float32) * self.b
-            self.norm[i:i + CHUNK] = np.maximum(np.linalg.norm(x, axis=1), _EPS)
+            self.norm[i:i + CHUNK] = np.maximum(np.linalg.norm(self._x(slice(i, i + CHUNK)), axis=1), _EPS)
         self._proj = self._principal_axes()
         self.index = np.empty((len(self.rows), self._proj.shape[1]), np.float32)
         for i in range(0, len(self.rows), CHUNK):
@@ -158,10 +157,18 @@ class RouteVectors:
             out[i:i + CHUNK] = base + self.rows[i:i + CHUNK].astype(np.float32, copy=False) @ w
         return out / self.norm
 
+    def _x(self, frames) -> np.ndarray:
+        """Standardized rows of ``frames`` as floats, built in place (one float array)."""
+        x = self.rows[frames].astype(np.float32)
+        x *= self.b
+        x += self.a
+        return x
+
     def z(self, frames: np.ndarray) -> np.ndarray:
         """Standardized unit rows of ``frames`` as floats (for a sample, never the route)."""
-        x = self.a + self.rows[frames].astype(np.float32) * self.b
-        return x / self.norm[frames, None]
+        x = self._x(frames)
+        x /= self.norm[frames, None]
+        return x
 
     def nearest(self, zq: np.ndarray, k: int) -> np.ndarray:
         """The ``k`` route frames the index finds most alike to ``zq`` (unordered)."""

@@ -175,7 +175,7 @@ def route_statistics(route_desc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return _two_pass_stats(len(route_desc), lambda a, b: np.asarray(route_desc[a:b], np.float64))
 
 
-STATS_CHUNK = 2048  # rows decoded at a time: a long route never exists as floats whole
+STATS_CHUNK = 512  # rows decoded at a time: a long route never exists as floats whole
 
 
 def _two_pass_stats(n: int, rows) -> tuple[np.ndarray, np.ndarray]:
@@ -250,16 +250,25 @@ def _check_model(path: Path, meta: dict, expected: str | None) -> None:
 
 
 def _codes(db: sqlite3.Connection, dim: int, path: Path) -> np.ndarray:
+    """Every frame's code, read row by row into one array: the route is in memory once
+    (reading all rows first, then joining them, held it three times over at the peak)."""
     try:
-        rows = db.execute("SELECT descriptor FROM frames ORDER BY idx").fetchall()
+        n = int(db.execute("SELECT COUNT(*) FROM frames").fetchone()[0])
+        codes = np.empty((n, dim), np.uint8)
+        i = -1
+        for i, (blob,) in enumerate(db.execute("SELECT descriptor FROM frames ORDER BY idx")):
+            if not isinstance(blob, bytes):
+                raise RouteFileError(f"{path}: frames.descriptor of frame {i} is not binary (corrupt file)")
+            if len(blob) != dim:
+                raise RouteFileError(f"{path}: a stored descriptor is not {dim} bytes (corrupt file)")
+            if i >= n:
+                raise RouteFileError(f"{path}: frames changed while being read")
+            codes[i] = np.frombuffer(blob, np.uint8)
     except sqlite3.DatabaseError as exc:
         raise RouteFileError(f"{path}: frames unreadable, file truncated or corrupt ({exc})") from None
-    bad = next((i for i, r in enumerate(rows) if not isinstance(r[0], bytes)), None)
-    if bad is not None:
-        raise RouteFileError(f"{path}: frames.descriptor of frame {bad} is not binary (corrupt file)")
-    if any(len(r[0]) != dim for r in rows):
-        raise RouteFileError(f"{path}: a stored descriptor is not {dim} bytes (corrupt file)")
-    return np.frombuffer(b"".join(r[0] for r in rows), dtype=np.uint8).reshape(len(rows), dim)
+    if i + 1 != n:
+        raise RouteFileError(f"{path}: frames changed while being read")
+    return codes
 
 
 def load_route(path: Path, expected_manifest_sha256: str | None = None) -> Route:

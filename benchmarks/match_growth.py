@@ -1,0 +1,81 @@
+"""How matching time grows with the route: the exact step against the sparse one.
+
+    python benchmarks/match_growth.py [--lengths 200,1000,3000,10000] [--pushes 40]
+
+Routes are tiled and perturbed from real Nordland summer codes (as ``intoer bench``),
+recorded at 10 frames/s, and walked by Nordland winter frames at 10 frames/s, in this
+process with BLAS at one thread. For each length, ``FlowParams(candidates=...)`` "all"
+(every column every frame: the exact mode) and "auto" (shipped) each get 30 untimed
+pushes (the first frame steps every column in both) and ``--pushes`` timed ones. Prints
+the table and draws ``docs/img/match_growth.png`` (log-log: the slope is the growth law).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from intoer_app.commands.bench import _codes  # noqa: E402
+from intoer_app.embed.embedder import Embedder  # noqa: E402
+from intoer_app.evaluation import bench as B  # noqa: E402
+from intoer_app.evaluation.plots import loglog_png  # noqa: E402
+from intoer_app.match import FlowParams  # noqa: E402
+from intoer_app.nav.assemble import build_pipeline  # noqa: E402
+
+NL = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "nordland_seqslam_64x32"
+WARMUP = 30
+
+
+def p50_ms(route: Path, emb: Embedder, queries: np.ndarray, mode: str, pushes: int) -> float:
+    pipe = build_pipeline(route, embedder=emb, matcher="online", params=FlowParams(candidates=mode))
+    m, ms = pipe.core.matcher, []
+    for k in range(WARMUP + pushes):
+        d = emb.decode(queries[k % len(queries)][None])[0]
+        t0 = time.perf_counter()
+        m.push(d, k / B.FPS)
+        if k >= WARMUP:
+            ms.append(1000.0 * (time.perf_counter() - t0))
+    return float(np.median(ms))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
+    ap.add_argument("--lengths", default="200,1000,3000,10000")
+    ap.add_argument("--pushes", type=int, default=40)
+    ap.add_argument("--png", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "img" / "match_growth.png")
+    a = ap.parse_args(argv)
+    if not NL.is_dir():
+        print(f"Nordland not found at {NL}; nothing to measure", file=sys.stderr)
+        return 2
+    emb = Embedder(threads=1)
+    tile, queries = _codes(NL / "summer", emb), _codes(NL / "winter", emb)
+    lengths = [int(v) for v in a.lengths.split(",")]
+    rows = {"all": [], "auto": []}
+    print(f"{'frames':>8} {'exact ms':>9} {'sparse ms':>9}")
+    with tempfile.TemporaryDirectory(prefix="intoer-growth-") as tmp:
+        for n in lengths:
+            route = B.write_tiled_route(Path(tmp) / f"r{n}.sqlite", tile, n, emb)
+            for mode in rows:
+                rows[mode].append(p50_ms(route, emb, queries, mode, a.pushes))
+            print(f"{n:8d} {rows['all'][-1]:9.1f} {rows['auto'][-1]:9.1f}", flush=True)
+    x = np.asarray(lengths, float)
+    for mode, name in (("all", "exact"), ("auto", "sparse (shipped)")):
+        y = np.asarray(rows[mode])
+        print(f"{name}: slope {np.polyfit(np.log10(x), np.log10(y), 1)[0]:.2f} (log ms per log frames)")
+    loglog_png(a.png, {"exact: every column": (x, np.asarray(rows["all"])),
+                       "sparse (shipped)": (x, np.asarray(rows["auto"]))},
+               "route frames", "ms per frame (p50)", "match time vs route length")
+    print(f"wrote {a.png}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
