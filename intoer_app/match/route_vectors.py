@@ -150,12 +150,12 @@ class RouteVectors:
         """Cosine of ``zq`` (standardized, unit) with route frames ``frames`` (all: None)."""
         w = (self.b * zq).astype(np.float32)
         base = float(self.a @ zq)
-        if frames is not None:
-            return (base + self.rows[frames].astype(np.float32) @ w) / self.norm[frames]
-        out = np.empty(len(self), np.float32)
-        for i in range(0, len(self), CHUNK):
-            out[i:i + CHUNK] = base + self.rows[i:i + CHUNK].astype(np.float32, copy=False) @ w
-        return out / self.norm
+        at = np.arange(len(self)) if frames is None else np.asarray(frames)
+        out = np.empty(at.size, np.float32)
+        for i in range(0, at.size, CHUNK):  # a chunk of rows as floats at a time, never the route
+            rows = self.rows[i:i + CHUNK] if frames is None else self.rows[at[i:i + CHUNK]]
+            out[i:i + CHUNK] = base + rows.astype(np.float32, copy=False) @ w
+        return out / self.norm[at]
 
     def _x(self, frames) -> np.ndarray:
         """Standardized rows of ``frames`` as floats, built in place (one float array)."""

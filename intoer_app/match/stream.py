@@ -209,13 +209,14 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
 def _take_over(x: np.ndarray, src: np.ndarray, switch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Each pace's node may take another pace's cost at the same node plus
     ``switch[from, to]``; returns the costs and, per node, the pace it now continues
-    (on a tie a node keeps its own pace, then the lowest pace that gives the cost)."""
-    cand = x[:, None, :] + switch[:, :, None]  # (from, to, N)
-    q = np.argmin(cand, axis=0)  # lowest "from" on ties
-    out = np.take_along_axis(cand, q[None], axis=0)[0]
-    own = x <= out  # switch[p, p] == 0: the own pace gives the minimum
-    out = np.where(own, x, out)
-    arg = np.where(own, src, q.astype(src.dtype))
+    (on a tie a node keeps its own pace, then the lowest pace that gives the cost).
+    One pass per pace taken from, over every pace at once: (P, N) memory, not (P, P, N)."""
+    out, arg = x.copy(), src.copy()
+    for q in range(x.shape[0]):
+        cand = x[q][None, :] + switch[q][:, None]
+        take = cand < out
+        out = np.where(take, cand, out)
+        arg = np.where(take, np.asarray(q, arg.dtype), arg)
     return out, arg
 
 
