@@ -264,11 +264,6 @@ class OnlineFlowMatcher:
         self._views: deque[tuple[float, np.ndarray]] = deque(maxlen=VIEW_HISTORY)
         self._last_time: float | None = None
         self._bg: HiddenRow | None = None  # sparse: the hidden row of every column
-        # sparse: about the least a matched node of a column not stepped can cost, the
-        # confidence margins' stand-in for those columns. Taking the cheapest off-route
-        # node anywhere keeps it low: a sparse answer is no more confident than stepping
-        # every column makes it, as long as the index proposes the route's nearest frames
-        self._unseen = 0
 
     def _view_before(self, timestamp: float) -> np.ndarray | None:
         """The view to compare this frame with for "standing still": the newest one at
@@ -309,20 +304,27 @@ class OnlineFlowMatcher:
         index's frames."""
         p, u = self.params, self._sub.u
         near = self.route.nearest(zq, p.index_candidates)
+        if self._state is None:
+            # the paper's free start: a track may begin anywhere at the first frame
+            # without the switch cost, so the first frame steps every column (a
+            # first frame of the index's columns only -- every later track joining
+            # from off the route -- answered a walk begun 596 frames before the
+            # Nordland route differently in 30 frames, F1 0.943 against 0.955, and
+            # starting every track with the switch cost in both modes lost 0.02-0.05
+            # F1 on the night pairs, whose thin margins need the free start)
+            return np.arange(self._sub.n_sub), near
         centre = self._col_of_frame[near] * u
         w = p.index_window * u
         starts, ends = [centre - w], [centre + w + 1]
-        if self._state is not None:  # where the tracks held can reach in one frame
-            held = self._state.cols[self._state.cols >= 0]
-            starts.append(held)
-            ends.append(held + k)
+        held = self._state.cols[self._state.cols >= 0]  # where the tracks held can reach
+        starts.append(held)
+        ends.append(held + k)
         if self._entry.active:  # a walk heading for the route's start may join it there
             starts.append(np.zeros(1, np.int64))
             ends.append(np.array([2 * p.entry_free * u + 1]))
-        if self._bg is not None:  # the cheapest off-route node is always stepped
-            c = self._bg.cheapest_column()
-            starts.append(np.array([c]))
-            ends.append(np.array([c + 1]))
+        c = self._bg.cheapest_column()  # the cheapest off-route node is always stepped
+        starts.append(np.array([c]))
+        ends.append(np.array([c + 1]))
         return spans_layout(np.concatenate(starts), np.concatenate(ends), k, self._sub.n_sub), near
 
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
@@ -334,15 +336,6 @@ class OnlineFlowMatcher:
         sc = self._steps(dt, spacing, new)
         if self._sparse:
             real, near = self._candidates(z, sc.shape[1])
-            if self._state is None:
-                # the paper's free start: a track may begin anywhere at the first frame
-                # without the switch cost, so the first frame steps every column (a
-                # first frame of the index's columns only -- every later track joining
-                # from off the route -- answered a walk begun 596 frames before the
-                # Nordland route differently in 30 frames, F1 0.943 against 0.955, and
-                # starting every track with the switch cost in both modes lost 0.02-0.05
-                # F1 on the night pairs, whose thin margins need the free start)
-                real = np.arange(self._sub.n_sub)
         else:
             real, near = None, None
         # distances of the frames this step needs (all of them when stepping every column)
@@ -371,8 +364,6 @@ class OnlineFlowMatcher:
             d[blocker], hid = BIG, np.where(blocker, BIG, hid)
             entry[blocker] = 0
         pace_cost = np.where(self._paces == 1.0, 0, int(round(p.pace_cost * dt * p.scale))).astype(np.int64)
-        # sparse: the distance a column the index did not propose has at least
-        d_far = None if near is None else int(np.rint(col_cost[self._col_of_frame[near]].max() * p.scale))
         if self._state is None:
             st = first_row(d, hid, self._paces.size, pace_cost, entry)
             self._state = StreamState(st.m, st.h, st.base, real)
@@ -388,12 +379,6 @@ class OnlineFlowMatcher:
                 st = self._with_background(st, ptr, lo, sc.shape[1], pace_cost)
             self._ptrs.append(ptr)
             self._state = st
-        if real is not None:
-            # a matched node of a column not stepped joins from an off-route node (at
-            # least the cheapest) at a distance no smaller than the index's farthest
-            self._unseen = self._bg.min() + self._sw + d_far - int(self._hid[0])
-            if self._cap is not None:
-                self._unseen = min(self._unseen, self._cap)
         # the answer reads every node stepped this frame; only then are the ones that
         # cannot change any later answer let go
         res = self._answer(z, sim, frames, near, col_cost, timestamp)
@@ -459,6 +444,19 @@ class OnlineFlowMatcher:
         keep = (st.cols >= 0) & worth.any(axis=0)
         return StreamState(st.m[:, keep], st.h[:, keep], st.base, st.cols[keep])
 
+    def _unseen_cost(self, near: np.ndarray | None, col_cost: np.ndarray) -> int | None:
+        """Sparse only: about the least a matched node of a column not stepped this frame
+        can cost, the confidence margins' stand-in for those columns. Such a node joins
+        from an off-route node (at least the cheapest) at a distance no smaller than the
+        farthest the index proposed; taking the cheapest off-route node anywhere keeps
+        it low, so a sparse answer is no more confident than stepping every column makes
+        it, as long as the index proposes the route's nearest frames."""
+        if near is None:
+            return None
+        d_far = int(np.rint(col_cost[self._col_of_frame[near]].max() * self.params.scale))
+        low = self._bg.min() + self._sw + d_far - int(self._hid[0])
+        return max(low if self._cap is None else min(low, self._cap), 0)
+
     def _answer(self, z, sim, frames, near, col_cost, timestamp) -> MatchResult:
         p, st = self.params, self._state
         pace, sub, on = st.best()
@@ -466,7 +464,7 @@ class OnlineFlowMatcher:
         k_sub = (p.k_plus_1 - 1) * self._sub.u + 1
         recorded = None if self._recorded is None else self._recorded[st.cols if st.cols is not None else slice(None)]
         conf = confidence_from_margins(bm, bh, st.index_of(sub), on, k_sub, p.scale, p.confidence_tau,
-                                       recorded, st.cols, None if st.cols is None else max(self._unseen, 0))
+                                       recorded, st.cols, self._unseen_cost(near, col_cost))
         col = self._sub.column(sub, col_cost)
         j = self.axis.route_index(col, on)
         self._entry.observe(j is not None, conf)
