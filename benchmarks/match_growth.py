@@ -16,7 +16,6 @@ import argparse
 import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -28,22 +27,16 @@ from intoer_app.embed.embedder import Embedder  # noqa: E402
 from intoer_app.evaluation import bench as B  # noqa: E402
 from intoer_app.evaluation.plots import loglog_png  # noqa: E402
 from intoer_app.match import FlowParams  # noqa: E402
-from intoer_app.nav.assemble import build_pipeline  # noqa: E402
 
 NL = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "nordland_seqslam_64x32"
 WARMUP = 30
 
 
-def p50_ms(route: Path, emb: Embedder, queries: np.ndarray, mode: str, pushes: int) -> float:
-    pipe = build_pipeline(route, embedder=emb, matcher="online", params=FlowParams(candidates=mode))
-    m, ms = pipe.core.matcher, []
-    for k in range(WARMUP + pushes):
-        d = emb.decode(queries[k % len(queries)][None])[0]
-        t0 = time.perf_counter()
-        m.push(d, k / B.FPS)
-        if k >= WARMUP:
-            ms.append(1000.0 * (time.perf_counter() - t0))
-    return float(np.median(ms))
+def p50_ms(route: Path, queries: np.ndarray, mode: str, pushes: int) -> float:
+    """``intoer bench``'s own measurement (``evaluation.bench.measure_route``), in this
+    process, with ``candidates=mode``."""
+    m = B.measure_route(route, queries, pushes, WARMUP, budget_s=3600.0, params=FlowParams(candidates=mode))
+    return float(m["match_ms_p50"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -64,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         for n in lengths:
             route = B.write_tiled_route(Path(tmp) / f"r{n}.sqlite", tile, n, emb)
             for mode in rows:
-                rows[mode].append(p50_ms(route, emb, queries, mode, a.pushes))
+                rows[mode].append(p50_ms(route, queries, mode, a.pushes))
             print(f"{n:8d} {rows['all'][-1]:9.1f} {rows['auto'][-1]:9.1f}", flush=True)
     x = np.asarray(lengths, float)
     for mode, name in (("all", "exact"), ("auto", "sparse (shipped)")):

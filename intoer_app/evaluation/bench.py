@@ -293,10 +293,11 @@ def route_file_bytes(path: Path) -> int:
 # ---------------------------------------------------------------- matching (one length)
 
 def measure_route(route_path: Path, queries: np.ndarray, pushes: int, warmup: int,
-                  budget_s: float, model_dir: Path | None = None) -> dict:
+                  budget_s: float, model_dir: Path | None = None, params=None) -> dict:
     """Load ``route_path`` with ``build_pipeline`` (timed: the navigation start-up, model
     load excluded), then ``warmup`` untimed pushes (the window fills) and up to ``pushes``
-    timed ``matcher.push`` calls of ``queries`` (uint8 codes, cycled), within ``budget_s``."""
+    timed ``matcher.push`` calls of ``queries`` (uint8 codes, cycled), within ``budget_s``.
+    ``params``: the ``FlowParams`` (None: the shipped defaults)."""
     from intoer_app.embed.embedder import Embedder
     from intoer_app.match import FlowParams
     from intoer_app.nav.assemble import build_pipeline
@@ -304,7 +305,7 @@ def measure_route(route_path: Path, queries: np.ndarray, pushes: int, warmup: in
     t_start = time.perf_counter()
     emb = Embedder(model_dir, threads=1)
     t0 = time.perf_counter()
-    pipe = build_pipeline(Path(route_path), embedder=emb, matcher="online", params=FlowParams())
+    pipe = build_pipeline(Path(route_path), embedder=emb, matcher="online", params=params or FlowParams())
     load_s = time.perf_counter() - t0
     rss_load, _ = rss_mb()
     matcher = pipe.core.matcher
