@@ -44,6 +44,7 @@ import numpy as np
 from ortools.graph.python import min_cost_flow
 
 from intoer_app.errors import IntoerError
+from intoer_app.match.stream import shift_min, window_min
 
 
 class FlowError(IntoerError):
@@ -242,17 +243,8 @@ class DPResult:
 
 def _left_window_min(b: np.ndarray, sc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For each j: min over b[j-s] + sc[s], 0 <= s < len(sc), j-s >= 0, and its column."""
-    big = np.iinfo(np.int64).max // 4
-    n = b.size
-    best = np.minimum(b + sc[0], big)
-    arg = np.arange(n)
-    for s in range(1, min(sc.size, n)):
-        cand = np.full(n, big, np.int64)
-        cand[s:] = np.minimum(b[:-s] + sc[s], big)
-        better = cand < best
-        best = np.where(better, cand, best)
-        arg = np.where(better, np.arange(n) - s, arg)
-    return best, arg
+    best, s = shift_min(b[None], np.asarray(sc)[None], np.iinfo(np.int64).max // 4)
+    return best[0], np.arange(b.size) - s[0]
 
 
 def solve_dp(
@@ -300,19 +292,6 @@ def solve_dp(
     return DPResult(best_m, best_h, FlowPath(cols, matched, cost))
 
 
-def _shift_min(b: np.ndarray, sc: np.ndarray, big: int) -> tuple[np.ndarray, np.ndarray]:
-    """Batched ``_left_window_min``: b (P, n), sc (P, K) -> min over s of b[:, j-s] +
-    sc[:, s] and the argmin column, both (P, n). First minimum wins (smallest s)."""
-    p, n = b.shape
-    k = sc.shape[1]
-    pad = np.full((p, n + k - 1), big, np.int64)
-    pad[:, k - 1:] = b
-    cand = np.stack([pad[:, k - 1 - s : k - 1 - s + n] for s in range(k)])  # (K, P, n)
-    cand = np.minimum(cand + sc.T[:, :, None], big)
-    s = np.argmin(cand, axis=0)
-    return np.take_along_axis(cand, s[None], 0)[0], np.arange(n)[None, :] - s
-
-
 def solve_dp_paces(
     match_cost: np.ndarray, hidden_cost: float | np.ndarray, k_plus_1: int, scale: int,
     step_costs: list[np.ndarray], switch_cost: float = 0.0, offsets: list[int] | None = None,
@@ -333,7 +312,7 @@ def solve_dp_paces(
     # (T, P, K): the steps' costs into each row, per hypothesis
     sc = np.stack([_per_row(_step_costs(x, k_plus_1, scale), t) for x in step_costs], axis=1)
     npace = sc.shape[1]
-    free = np.zeros_like(sc[0])
+    at = np.arange(n)[None, :]
     sw = int(round(switch_cost * scale))
     off = np.asarray(offsets if offsets is not None else [0] * npace, np.int64)[:, None]
     big = np.iinfo(np.int64).max // 4
@@ -351,11 +330,12 @@ def solve_dp_paces(
     arrival = None
     for i in range(1, t):
         pm, ph = bm[i - 1], bh[i - 1]
-        mm, amm = _shift_min(pm, sc[i], big)
-        hm, ahm = _shift_min(np.minimum(ph + sw, big), free, big)
+        mm, amm = shift_min(pm, sc[i], big)
+        hm, ahm = window_min(np.minimum(ph + sw, big), k_plus_1, big)
         hm = np.minimum(hm + ent[None], big)
-        mh, amh = _shift_min(np.minimum(pm + sw, big), free, big)
-        hh, ahh = _shift_min(ph, free, big)
+        mh, amh = window_min(np.minimum(pm + sw, big), k_plus_1, big)
+        hh, ahh = window_min(ph, k_plus_1, big)
+        amm, ahm, amh, ahh = (at - x.astype(np.int64) for x in (amm, ahm, amh, ahh))  # advance -> column
         fm = mm <= hm
         into_m = np.where(fm, mm, hm)
         bm[i] = np.minimum(mi_eff[i][None] + into_m, big)

@@ -69,23 +69,24 @@ def step_costs(expected: np.ndarray, penalty: float, still: float, scale: int,
     return np.rint(cost * scale).astype(np.int64)
 
 
-def shift_min(b: np.ndarray, sc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """min over s of ``b[:, j - s] + sc[:, s]`` (j - s >= 0) and the s that gives it
-    (smallest s on ties), for b (P, N) and sc (P, K)."""
+def shift_min(b: np.ndarray, sc: np.ndarray, big: int = BIG) -> tuple[np.ndarray, np.ndarray]:
+    """min over s of ``b[:, j - s] + sc[:, s]`` (j - s >= 0), each sum capped at ``big``
+    (out of reach), and the s that gives it (smallest s on ties), for b (P, N) and sc
+    (P, K). Also the step of the whole-window DP (``flow.solve_dp_paces``)."""
     p, n = b.shape
-    best = b + sc[:, :1]
+    best = np.minimum(b + sc[:, :1], big)
     arg = np.zeros((p, n), np.uint8)
     for s in range(1, min(sc.shape[1], n)):
-        cand = b[:, :-s] + sc[:, s:s + 1]
+        cand = np.minimum(b[:, :-s] + sc[:, s:s + 1], big)
         better = cand < best[:, s:]
         best[:, s:] = np.where(better, cand, best[:, s:])
         arg[:, s:] = np.where(better, s, arg[:, s:])
-    return np.minimum(best, BIG), arg
+    return best, arg
 
 
-def window_min(b: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """``shift_min`` with free steps: min over ``0 <= s < k`` of ``b[:, j - s]`` and the
-    smallest such s, by doubling windows (log k passes instead of k)."""
+def window_min(b: np.ndarray, k: int, big: int = BIG) -> tuple[np.ndarray, np.ndarray]:
+    """``shift_min`` with free steps: min over ``0 <= s < k`` of ``b[:, j - s]`` (capped at
+    ``big``) and the smallest such s, by doubling windows (log k passes instead of k)."""
     p, n = b.shape
     k = max(1, min(int(k), n))
     best, arg = b.copy(), np.zeros((p, n), np.int64)
@@ -102,7 +103,7 @@ def window_min(b: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
         better = cand < best[:, o:]
         best[:, o:] = np.where(better, cand, best[:, o:])
         arg[:, o:] = np.where(better, carg, arg[:, o:])
-    return np.minimum(best, BIG), arg.astype(np.uint8)
+    return np.minimum(best, big), arg.astype(np.uint8)
 
 
 @dataclass
