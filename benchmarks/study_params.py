@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     pairs = [p for p in a.pairs.split(",") if p]
     from intoer_app.embed.embedder import Embedder
-    from intoer_app.match.online import resolve_hidden_cost
+    from intoer_app.match.offline import resolve_hidden_cost
     from intoer_app.match.similarity import standardize
     from intoer_app.route.store import route_statistics
 

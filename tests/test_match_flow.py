@@ -133,7 +133,7 @@ def test_a_pedestrian_stop_stays_put_with_the_shipped_motion_prior():
     """A walker who stops for 6 frames at route frame 15 (its frames match it best, the
     next frames only a little worse) is answered at 15 through the stop, not walked on
     at pace 0.5 (which charging the pace-0.5 hypothesis for standing still did)."""
-    from intoer_app.match.online import solve_window
+    from intoer_app.match.offline import solve_window
     from intoer_app.match.params import FlowParams
 
     t, n = 24, 40

@@ -94,7 +94,7 @@ def test_a_stop_on_the_route_is_held_where_it_is():
 def test_per_row_motion_prior_gives_the_same_optimum_in_dp_and_ortools():
     """Rows that repeat their view carry the stand-still prior: the DP and the OR-Tools
     graph take per-row step costs and agree on every window."""
-    from intoer_app.match.online import solve_window
+    from intoer_app.match.offline import solve_window
 
     rng = np.random.default_rng(11)
     for _ in range(8):

@@ -11,16 +11,77 @@ from __future__ import annotations
 
 import numpy as np
 
-from intoer_app.match.base import check_query
-from intoer_app.match.online import confidence_from_dp, prepare_flow_route, solve_window
+from intoer_app.match.base import check_query, check_route
+from intoer_app.match.flow import DPResult, FlowPath, solve_dp_paces, solve_ortools
+from intoer_app.match.hidden_cost import auto_hidden_cost
+from intoer_app.match.online import confidence_from_margins
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
+from intoer_app.match.route_axis import RouteAxis
 from intoer_app.match.similarity import (
     RunningStandardizer,
     cosine_distance,
     discount_evidence,
     novelty_weights,
+    standardize,
 )
+
+
+def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray) -> float:
+    """The fixed ``c`` if given, else the route-derived one."""
+    return auto_hidden_cost(route_z, params.c_kappa) if params.c == "auto" else float(params.c)
+
+
+def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
+                       params: FlowParams, route_times: np.ndarray | None = None,
+                       ) -> tuple[np.ndarray, float, RouteAxis, float | np.ndarray]:
+    """What every flow matcher starts from: the standardized route, its hidden cost, its
+    time axis (``params.fill_gaps``) and the graph's per-column hidden costs."""
+    r = check_route(route_desc, route_mean, route_std)
+    route_z = standardize(r, route_mean, route_std)
+    c = resolve_hidden_cost(params, route_z)
+    axis = RouteAxis(len(route_z), route_times if params.fill_gaps else None, params.gap_factor,
+                     params.max_fill_s)
+    return route_z, c, axis, axis.hidden_costs(c)
+
+
+def confidence_from_dp(dp: DPResult, column: int, matched: bool, k_plus_1: int, scale: int,
+                       real: np.ndarray | None = None) -> float:
+    """The online module doc's margins; ``dp`` is the window's DP, the answer is (column, matched).
+    ``real``: columns that are recorded route frames (``RouteAxis``); a path ending in an
+    unrecorded column counts as "off route"."""
+    return confidence_from_margins(dp.best_m[-1], dp.best_h[-1], column, matched, k_plus_1, scale,
+                                   FlowParams.confidence_tau, real)
+
+
+def pace_offsets(p: FlowParams) -> list[int]:
+    """Integer prior cost of explaining a window at each pace hypothesis."""
+    return [0 if v == 1.0 else int(round(p.pace_prior * p.scale)) for v in p.paces]
+
+
+def solve_window(cost: np.ndarray, c: float | np.ndarray, p: FlowParams,
+                 start: tuple[np.ndarray, np.ndarray] | None = None,
+                 novelty: np.ndarray | None = None, entry: np.ndarray | None = None,
+                 ) -> tuple[DPResult | None, FlowPath]:
+    """Solve one graph under every pace hypothesis; the cheapest path wins. Returns the
+    combined DP tables (None when f > 1, where the DP does not apply) and the path, from
+    OR-Tools or the DP per ``p.solver``. ``start``: see ``solve_dp_paces``; ``novelty``:
+    per row, see ``FlowParams.step_costs``; ``entry``: per column, the extra cost (distance
+    units) of joining the route there (``route_entry.RouteEntry.costs``)."""
+    dp = None
+    offsets = pace_offsets(p)
+    steps = p.step_costs(novelty)
+    join = None if entry is None else np.rint(np.asarray(entry) * p.scale).astype(np.int64)
+    if p.f == 1:
+        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, steps, p.switch_cost, offsets, start, join)
+    if p.solver == "ortools":
+        paths = [solve_ortools(cost, c, p.k_plus_1, p.f, p.scale, sc, p.switch_cost,
+                               None if start is None else (start[0][i], start[1][i]), join)
+                 for i, sc in enumerate(steps)]
+        if start is not None:
+            offsets = [0] * len(paths)  # the seeds hold the pace prior already
+        return dp, paths[int(np.argmin([q.cost + o for q, o in zip(paths, offsets)]))]
+    return dp, dp.path  # type: ignore[union-attr]
 
 
 class OfflineFlowMatcher:

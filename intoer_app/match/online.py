@@ -41,16 +41,15 @@ from collections import deque
 
 import numpy as np
 
-from intoer_app.match.base import check_query, check_route, check_route_rows
-from intoer_app.match.flow import DPResult, FlowPath, solve_dp_paces, solve_ortools
-from intoer_app.match.hidden_cost import auto_hidden_cost, hidden_cost_from_spread
+from intoer_app.match.base import check_query, check_route_rows
+from intoer_app.match.hidden_cost import hidden_cost_from_spread
 from intoer_app.match.hidden_row import HiddenRow
 from intoer_app.match.route_vectors import CodeMap, RouteIndex, RouteVectors
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import RouteAxis, usual_spacing
 from intoer_app.match.route_entry import RouteEntry
-from intoer_app.match.similarity import RunningStandardizer, discount_evidence, novelty, standardize
+from intoer_app.match.similarity import RunningStandardizer, discount_evidence, novelty
 from intoer_app.match.stream import BIG, Pointers, StreamState, advance, backtrace, expected_steps, first_row, step_costs
 
 VIEW_HISTORY = 64  # query views kept for the stand-still baseline (over 6 s at 10 frames/s)
@@ -59,69 +58,13 @@ RECENT_ROWS = 10  # rows of the backtraced path reported in MatchResult.recent
 MAX_STEP = 32  # most route columns one frame may advance (a long gap is a camera_back reset)
 
 
-def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray) -> float:
-    """The fixed ``c`` if given, else the route-derived one."""
-    return auto_hidden_cost(route_z, params.c_kappa) if params.c == "auto" else float(params.c)
-
-
-def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
-                       params: FlowParams, route_times: np.ndarray | None = None,
-                       ) -> tuple[np.ndarray, float, RouteAxis, float | np.ndarray]:
-    """What every flow matcher starts from: the standardized route, its hidden cost, its
-    time axis (``params.fill_gaps``) and the graph's per-column hidden costs."""
-    r = check_route(route_desc, route_mean, route_std)
-    route_z = standardize(r, route_mean, route_std)
-    c = resolve_hidden_cost(params, route_z)
-    axis = RouteAxis(len(route_z), route_times if params.fill_gaps else None, params.gap_factor,
-                     params.max_fill_s)
-    return route_z, c, axis, axis.hidden_costs(c)
-
-
-def confidence_from_dp(dp: DPResult, column: int, matched: bool, k_plus_1: int, scale: int,
-                       real: np.ndarray | None = None) -> float:
-    """See the module doc; ``dp`` is the window's DP, the answer is (column, matched).
-    ``real``: columns that are recorded route frames (``RouteAxis``); a path ending in an
-    unrecorded column counts as "off route"."""
-    return confidence_from_margins(dp.best_m[-1], dp.best_h[-1], column, matched, k_plus_1, scale,
-                                   FlowParams.confidence_tau, real)
-
-
-def pace_offsets(p: FlowParams) -> list[int]:
-    """Integer prior cost of explaining a window at each pace hypothesis."""
-    return [0 if v == 1.0 else int(round(p.pace_prior * p.scale)) for v in p.paces]
-
-
-def solve_window(cost: np.ndarray, c: float | np.ndarray, p: FlowParams,
-                 start: tuple[np.ndarray, np.ndarray] | None = None,
-                 novelty: np.ndarray | None = None, entry: np.ndarray | None = None,
-                 ) -> tuple[DPResult | None, FlowPath]:
-    """Solve one graph under every pace hypothesis; the cheapest path wins. Returns the
-    combined DP tables (None when f > 1, where the DP does not apply) and the path, from
-    OR-Tools or the DP per ``p.solver``. ``start``: see ``solve_dp_paces``; ``novelty``:
-    per row, see ``FlowParams.step_costs``; ``entry``: per column, the extra cost (distance
-    units) of joining the route there (``route_entry.RouteEntry.costs``)."""
-    dp = None
-    offsets = pace_offsets(p)
-    steps = p.step_costs(novelty)
-    join = None if entry is None else np.rint(np.asarray(entry) * p.scale).astype(np.int64)
-    if p.f == 1:
-        dp = solve_dp_paces(cost, c, p.k_plus_1, p.scale, steps, p.switch_cost, offsets, start, join)
-    if p.solver == "ortools":
-        paths = [solve_ortools(cost, c, p.k_plus_1, p.f, p.scale, sc, p.switch_cost,
-                               None if start is None else (start[0][i], start[1][i]), join)
-                 for i, sc in enumerate(steps)]
-        if start is not None:
-            offsets = [0] * len(paths)  # the seeds hold the pace prior already
-        return dp, paths[int(np.argmin([q.cost + o for q, o in zip(paths, offsets)]))]
-    return dp, dp.path  # type: ignore[union-attr]
-
-
 def confidence_from_margins(bm: np.ndarray, bh: np.ndarray, column: int, matched: bool,
                             k_plus_1: int, scale: int, tau: float,
                             real: np.ndarray | None = None, cols: np.ndarray | None = None,
                             elsewhere: int | None = None) -> float:
     """The module doc's margins from the cheapest cost of ending in each matched (bm)
-    and hidden (bh) node of the newest row; ``real`` as in ``confidence_from_dp``.
+    and hidden (bh) node of the newest row. ``real``: the columns that are recorded route
+    frames (``RouteAxis``); a path ending in an unrecorded column counts as "off route".
     ``cols``: the route column of each entry (-1: none) when only some are held, and
     ``elsewhere`` the least a matched node of a column not held may cost (an alternative
     to either answer)."""

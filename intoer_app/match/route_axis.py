@@ -46,7 +46,7 @@ class RouteAxis:
         self.frame_of = self._columns(n_frames, timestamps, gap_factor, max_fill_s)
         self.real = self.frame_of >= 0
         self.has_gaps = not bool(self.real.all())
-        # for ``confidence_from_dp``: None when every column is a recorded frame
+        # for ``offline.confidence_from_dp``: None when every column is a recorded frame
         self.recorded = self.real if self.has_gaps else None
 
     @staticmethod
