@@ -94,3 +94,21 @@ def test_example_config_is_accepted_by_every_settings_class():
     assert set(table["camera"]) <= {"width", "height", "fps", "paced", "spec"}
     assert build(ButtonSettings, "buttons", table).source == "gpio:17"
     assert set(table) <= set(classes) | {"camera", "audio"}
+
+
+def test_deploy_config_runs_the_measured_matcher_and_policy():
+    """The board's config may choose hardware, voice and rates, but the matcher and the
+    cue policy it sets must be the defaults the docs' figures were measured with: a
+    value left over from an earlier design (``window = 10`` once meant a 10-frame
+    sliding window; it now sets how long the entry prior lasts) would make the device
+    run something no benchmark measured."""
+    from intoer_app.config import build, load_toml
+    from intoer_app.match.params import FlowParams
+    from intoer_app.nav.policy import PolicySettings
+
+    path = DEPLOY / "config.toml"
+    table = load_toml(path)
+    for section, cls in {"match": FlowParams, "policy": PolicySettings}.items():
+        built, default = build(cls, section, table, source=str(path)), cls()
+        changed = {k: getattr(built, k) for k in table.get(section, {}) if getattr(built, k) != getattr(default, k)}
+        assert not changed, f"{path} [{section}] moves measured defaults: {changed}"
