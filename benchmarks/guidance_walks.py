@@ -189,7 +189,7 @@ def replay_policy(r: WalkResult, settings: PolicySettings) -> WalkResult:
 
 SWEEPS = {  # one knob at a time around the defaults, replayed on the recorded answers
     "off_route_frames": (4, 6, 8),
-    "min_confidence": (0.3, 0.4, 0.6),
+    "position_confidence": (0.3, 0.4, 0.6),
     "back_on_frames": (3, 4, 6),
     "path_evidence": (False,),
     "path_min_confidence": (0.5, 0.6, 0.8),
@@ -297,7 +297,7 @@ def score(r: WalkResult, s: PolicySettings) -> dict:
     placed_off = sum(1 for h in r.heard if not on[min(h.q, len(on) - 1)] and h.kind in PLACE_KINDS)
     pred_ok = (r.pred >= 0) & on & (r.pred >= lo) & (r.pred <= hi)
     rej = r.pred < 0
-    sure = (r.pred >= 0) & (r.conf >= s.min_confidence)
+    sure = (r.pred >= 0) & (r.conf >= s.position_confidence)
     prec_at = {}
     for th in (0.5, 0.7, 0.9):
         sel = (r.pred >= 0) & (r.conf >= th)
@@ -579,7 +579,7 @@ def matcher_id() -> str:
 
 def matcher_table(results: list[WalkResult]) -> str:
     out = ["| walk | longest run of rejections while truly on route | truly-off frames matched with "
-           "confidence >= min_confidence | precision of matches with confidence >= 0.5 / 0.7 / 0.9 |",
+           "confidence >= position_confidence | precision of matches with confidence >= 0.5 / 0.7 / 0.9 |",
            "|---|---|---|---|"]
     for r in results:
         s = r.scores

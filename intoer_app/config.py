@@ -330,7 +330,7 @@ def load_settings(path: Path | None, tables: dict[str, Table],
             d = table.get(key)
             if d is None:
                 known = [x.name for x in table.settings()]
-                raise ConfigError(f"{where}: unknown key {key!r} in [{name}] ({_suggest(key, known)})")
+                raise ConfigError(_unknown_key(where, name, key, known))
             try:
                 merged.setdefault(name, {})[key] = check_value(d, v)
             except ValueError as exc:
@@ -357,6 +357,22 @@ def load_settings(path: Path | None, tables: dict[str, Table],
     return merged
 
 
+# Keys that were renamed: an old config names its key's new name in the error (a near
+# miss would point elsewhere: ``min_confidence`` is close to ``path_min_confidence``).
+RENAMED: dict[tuple[str, str], str] = {
+    # one min_confidence (the matcher's, [match]): the policy's is the bar for moving
+    # the spoken position, not for a position existing at all
+    ("policy", "min_confidence"): "position_confidence",
+}
+
+
+def _unknown_key(where: str, table: str, key: str, known: list[str]) -> str:
+    new = RENAMED.get((table, key))
+    if new is not None:
+        return f"{where}: [{table}] {key} was renamed {new}"
+    return f"{where}: unknown key {key!r} in [{table}] ({_suggest(key, known)})"
+
+
 def _suggest(word: str, known: list[str], fmt: str = "{}") -> str:
     """'did you mean X?' for a near miss, else the known names."""
     close = difflib.get_close_matches(word, known, n=1, cutoff=0.6)
@@ -375,6 +391,8 @@ def build(cls: type[T], section: str, table: dict[str, dict[str, Any]],
     values.update({k: v for k, v in (overrides or {}).items() if v is not None})
     decls = {d.name: d for d in declared(cls, _EXTRA.get(cls, ()))}
     unknown = sorted(set(values) - set(decls))
+    if unknown and (section, unknown[0]) in RENAMED:
+        raise ConfigError(_unknown_key(source, section, unknown[0], list(decls)))
     if unknown:
         raise ConfigError(f"{source}: unknown key(s) in [{section}]: {', '.join(unknown)} "
                           f"(known: {', '.join(decls)})")

@@ -31,6 +31,9 @@ BAD_FILES = [
     ("nan", "[match]\nc = nan\n", ["[match] c", "nan"]),
     ("polcy", '[polcy]\nverbosity = "quiet"\n', ["unknown table [polcy]", "did you mean [policy]?"]),
     ("camera_key", "[camera]\nexposure = 3\n", ["[camera]", "exposure", "unknown key"]),
+    # a renamed key names its new name, not the nearest one (path_min_confidence)
+    ("renamed_key", "[policy]\nmin_confidence = 0.5\n",
+     ["[policy] min_confidence", "renamed position_confidence"]),
     ("speech_no", '[audio]\nspeech = "no"\n', ["[audio] speech", "true or false"]),
     ("fill_gaps_no", '[match]\nfill_gaps = "no"\n', ["[match] fill_gaps", "true or false"]),
     ("frames_fraction", "[policy]\noff_route_frames = 5.5\n", ["[policy] off_route_frames", "whole number"]),

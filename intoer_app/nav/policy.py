@@ -62,8 +62,12 @@ class PolicySettings:
     verbosity: str = setting("normal", "how much is said", choices=tuple(v.value for v in Verbosity))
     # A match below this confidence never moves the position nor counts towards "back
     # on route"; while tracking it is neutral (the matcher often answers the right place
-    # with low confidence, so it is not evidence of having left either).
-    min_confidence: float = setting(0.5, "a match below this confidence never moves the position", lo=0, hi=1)
+    # with low confidence, so it is not evidence of having left either). Not the
+    # matcher's ``min_confidence`` ([match], 0.3), below which a frame has no position
+    # at all: this is the higher bar for a position to be spoken (it was named
+    # min_confidence too until 2026-12-15; same value, 0.5, from docs/guidance.md's sweep).
+    position_confidence: float = setting(0.5, "a match below this confidence never moves the spoken position",
+                                         lo=0, hi=1)
     # "Off route" once this many frames speak against the track (rejected, or matched
     # elsewhere); a supporting frame takes 2 off the count. Set from the matcher's runs
     # of false rejections while truly on route (docs/guidance.md): lower it only with a
@@ -362,7 +366,7 @@ class CuePolicy:
             _Obs(m.query_index, int(m.route_index), t, float(m.confidence),
                  s.nn_agree_frames <= 0 or m.best_index is None
                  or abs(m.best_index - m.route_index) <= s.nn_agree_frames)
-        if obs is not None and obs.confidence >= s.min_confidence:
+        if obs is not None and obs.confidence >= s.position_confidence:
             mem.last_confident_t = t
         mem.times.append((m.query_index, t))
         if mem.state is _State.ON:
@@ -817,7 +821,7 @@ class CuePolicy:
     def _confident(self, obs: _Obs | None) -> bool:
         """Evidence that may move the position: confident, and the matcher's sequence
         answer agrees with the single-frame nearest neighbour."""
-        return obs is not None and obs.confidence >= self.settings.min_confidence and obs.agrees
+        return obs is not None and obs.confidence >= self.settings.position_confidence and obs.agrees
 
     def _talks(self) -> bool:
         return self.verbosity is not Verbosity.QUIET
