@@ -314,6 +314,7 @@ class OnlineFlowMatcher:
                 self._bg = HiddenRow.constant(self._sub.n_sub, self._hid[0] + pace_cost)
         else:
             prev, held = self._gather(real)
+            self._state = prev  # let the previous layout's arrays go before the step
             st, ptr = advance(prev, d, hid, sc, self._sw, entry, pace_cost, self._pace_switch, self._cap)
             ptr.cols, ptr.held = real, held
             st = StreamState(st.m, st.h, st.base, real)
@@ -362,9 +363,12 @@ class OnlineFlowMatcher:
                            self._pace_switch if self._paces.size > 1 else None)
         real = st.cols
         ok = real >= 0
-        hb = np.where(ok[None, :], bg.at(np.where(ok, real, 0)), BIG)
+        hb = bg.at(np.where(ok, real, 0))
+        hb[:, ~ok] = BIG
         take = hb < st.h
-        h = np.where(take, hb, st.h)
+        h = st.h  # the step's own array: where(take, hb, h) in place
+        np.copyto(h, hb, where=take)
+        del hb
         ptr.jump_h = take if ptr.jump_h is None else ptr.jump_h | take
         self._bg = bg.fold(real[ok], h[:, ok])
         return StreamState(st.m, h, st.base, real)

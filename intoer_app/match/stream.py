@@ -72,15 +72,21 @@ def step_costs(expected: np.ndarray, penalty: float, still: float, scale: int,
 def shift_min(b: np.ndarray, sc: np.ndarray, big: int = BIG) -> tuple[np.ndarray, np.ndarray]:
     """min over s of ``b[:, j - s] + sc[:, s]`` (j - s >= 0), each sum capped at ``big``
     (out of reach), and the s that gives it (smallest s on ties), for b (P, N) and sc
-    (P, K). Also the step of the whole-window DP (``flow.solve_dp_paces``)."""
+    (P, K). Also the step of the whole-window DP (``flow.solve_dp_paces``). In place, two
+    scratch arrays and none per shift: at the free start of a one-hour route each (P, N)
+    array is 16 MB."""
     p, n = b.shape
     best = np.minimum(b + sc[:, :1], big)
     arg = np.zeros((p, n), np.uint8)
+    cand = np.empty_like(best)
+    better = np.empty((p, n), bool)
     for s in range(1, min(sc.shape[1], n)):
-        cand = np.minimum(b[:, :-s] + sc[:, s:s + 1], big)
-        better = cand < best[:, s:]
-        best[:, s:] = np.where(better, cand, best[:, s:])
-        arg[:, s:] = np.where(better, s, arg[:, s:])
+        c, bs, bt = cand[:, s:], best[:, s:], better[:, s:]
+        np.add(b[:, :-s], sc[:, s:s + 1], out=c)
+        np.minimum(c, big, out=c)
+        np.less(c, bs, out=bt)
+        np.copyto(bs, c, where=bt)
+        np.copyto(arg[:, s:], s, where=bt)
     return best, arg
 
 
@@ -89,21 +95,24 @@ def window_min(b: np.ndarray, k: int, big: int = BIG) -> tuple[np.ndarray, np.nd
     ``big``) and the smallest such s, by doubling windows (log k passes instead of k)."""
     p, n = b.shape
     k = max(1, min(int(k), n))
-    best, arg = b.copy(), np.zeros((p, n), np.int64)
+    best, arg = b.copy(), np.zeros((p, n), np.uint8)
+    better = np.empty((p, n), bool)
+
+    def merge(w: int) -> None:
+        # [j - w + 1, j] u [j - 2w + 1, j - w]; the copies read the old values first
+        cand, carg = best[:, :-w].copy(), arg[:, :-w] + np.uint8(w)
+        bt = better[:, w:]
+        np.less(cand, best[:, w:], out=bt)
+        np.copyto(best[:, w:], cand, where=bt)
+        np.copyto(arg[:, w:], carg, where=bt)
+
     w = 1
-    while 2 * w <= k:  # windows of width w -> 2w: [j - 2w + 1, j] = [j - w + 1, j] u [j - 2w + 1, j - w]
-        cand, carg = best[:, :-w], arg[:, :-w] + w
-        better = cand < best[:, w:]
-        best[:, w:] = np.where(better, cand, best[:, w:])
-        arg[:, w:] = np.where(better, carg, arg[:, w:])
+    while 2 * w <= k:  # windows of width w -> 2w
+        merge(w)
         w *= 2
     if w < k:  # two overlapping windows of width w cover [j - k + 1, j]; ties keep the nearer
-        o = k - w
-        cand, carg = best[:, :-o], arg[:, :-o] + o
-        better = cand < best[:, o:]
-        best[:, o:] = np.where(better, cand, best[:, o:])
-        arg[:, o:] = np.where(better, carg, arg[:, o:])
-    return np.minimum(best, big), arg.astype(np.uint8)
+        merge(k - w)
+    return np.minimum(best, big), arg
 
 
 @dataclass
@@ -178,33 +187,49 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
     each pace; ``pace_switch`` (P, P) integer cost of a track at one pace continuing at
     another, None = paces never exchange; ``relocalize`` None = no cap."""
     k = sc.shape[1]
+    # in place where a value is used once: at the free start every column is stepped
+    # (9 x 216k nodes on a one-hour route) and each (P, N) temporary is 16 MB
     mm, a_mm = shift_min(st.m, sc)
     hh, a_hh = window_min(st.h, k)
-    hm, a_hm = np.minimum(hh + switch, BIG) + entry[None, :], a_hh
-    mh, a_mh = window_min(st.m, k)
-    mh = np.minimum(mh + switch, BIG)
+    hm = hh + switch
+    np.minimum(hm, BIG, out=hm)
+    hm += entry[None, :]
     from_m = mm <= hm
-    m = np.minimum(d[None, :] + np.where(from_m, mm, hm), BIG)
-    s_m = np.where(from_m, a_mm, a_hm)
+    not_from_m = ~from_m
+    m, s_m = mm, a_mm  # m = where(from_m, mm, hm), s_m likewise
+    np.copyto(m, hm, where=not_from_m)
+    np.copyto(s_m, a_hh, where=not_from_m)
+    del hm, not_from_m
+    m += d[None, :]
+    np.minimum(m, BIG, out=m)
+    mh, a_mh = window_min(st.m, k)
+    mh += switch
+    np.minimum(mh, BIG, out=mh)
     h_from_m = mh < hh
-    h = np.minimum(c[None, :] + np.where(h_from_m, mh, hh), BIG)
-    s_h = np.where(h_from_m, a_mh, a_hh)
+    h, s_h = hh, a_hh  # h = where(h_from_m, mh, hh), s_h likewise (s_m has read a_hh)
+    np.copyto(h, mh, where=h_from_m)
+    np.copyto(s_h, a_mh, where=h_from_m)
+    del mh
+    h += c[None, :]
+    np.minimum(h, BIG, out=h)
     n_p = m.shape[0]
     pace_m = np.broadcast_to(np.arange(n_p, dtype=np.uint8)[:, None], m.shape).copy()
     pace_h = pace_m.copy()
     if pace_switch is not None and n_p > 1:
         m, pace_m = _take_over(m, pace_m, pace_switch)
         h, pace_h = _take_over(h, pace_h, pace_switch)
-    m = m + pace_cost[:, None]
-    h = h + pace_cost[:, None]
+    m += pace_cost[:, None]
+    h += pace_cost[:, None]
     lo = min(int(m.min()), int(h.min()))
-    m, h = m - lo, h - lo
+    m -= lo
+    h -= lo
     jump_m = jump_h = None
     if relocalize is not None:
         jump_m, jump_h = m > relocalize, h > relocalize
-        m, h = np.minimum(m, relocalize), np.minimum(h, relocalize)
-    return StreamState(m, h, st.base + lo), Pointers(s_m.astype(np.uint8), s_h.astype(np.uint8), from_m,
-                                       h_from_m, pace_m, pace_h, jump_m, jump_h, st.best())
+        np.minimum(m, relocalize, out=m)
+        np.minimum(h, relocalize, out=h)
+    return StreamState(m, h, st.base + lo), Pointers(s_m, s_h, from_m, h_from_m, pace_m, pace_h,
+                                                     jump_m, jump_h, st.best())
 
 
 def _take_over(x: np.ndarray, src: np.ndarray, switch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -213,11 +238,13 @@ def _take_over(x: np.ndarray, src: np.ndarray, switch: np.ndarray) -> tuple[np.n
     (on a tie a node keeps its own pace, then the lowest pace that gives the cost).
     One pass per pace taken from, over every pace at once: (P, N) memory, not (P, P, N)."""
     out, arg = x.copy(), src.copy()
+    cand = np.empty_like(out)
+    take = np.empty(out.shape, bool)
     for q in range(x.shape[0]):
-        cand = x[q][None, :] + switch[q][:, None]
-        take = cand < out
-        out = np.where(take, cand, out)
-        arg = np.where(take, np.asarray(q, arg.dtype), arg)
+        np.add(x[q][None, :], switch[q][:, None], out=cand)
+        np.less(cand, out, out=take)
+        np.copyto(out, cand, where=take)
+        np.copyto(arg, q, where=take, casting="unsafe")
     return out, arg
 
 
