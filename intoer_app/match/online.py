@@ -53,7 +53,10 @@ from intoer_app.match.similarity import RunningStandardizer, discount_evidence, 
 from intoer_app.match.stream import BIG, Pointers, StreamState, advance, backtrace, expected_steps, first_row, step_costs
 
 VIEW_HISTORY = 64  # query views kept for the stand-still baseline (over 6 s at 10 frames/s)
-SPARSE_ABOVE = 600  # sub-columns: below this, stepping every column is as fast
+# sub-columns: below this, stepping every column is faster (measured 2026-12-15 on real
+# Nordland routes of 200-600 frames: every column 2.2 / 2.8 / 3.2 / 3.6 ms a frame, the
+# sparse step 2.5 / 2.7 / 2.7 / 2.9 ms; the crossover is near 300 frames)
+SPARSE_ABOVE = 1800
 RECENT_ROWS = 10  # rows of the backtraced path reported in MatchResult.recent
 MAX_STEP = 32  # most route columns one frame may advance (a long gap is a camera_back reset)
 
