@@ -22,7 +22,9 @@ dataset's ground truth (see ``docs/guidance.md`` for the definitions):
   after it to "back on route" (a rejoining), and, on a walk that starts off the route,
   from its first truly-on frame to "On route." (its first fix).
 
-Frames are assumed ``FPS`` apart (Gardens Point frames are about 1 s apart in reality).
+Frames are ``protocols.FPS`` apart (Gardens Point frames are about 1 s apart in reality),
+the board-rate walks' 2 or 3 s apart; delays and silences in seconds use each walk's own
+clock.
 Embeddings are cached in memory per image (the same real model output each time), so
 the several routes cut from one traverse do not re-run the network.
 """
@@ -51,7 +53,7 @@ from intoer_app.capture.frame import Frame  # noqa: E402
 from intoer_app.capture.replay import list_images, read_image  # noqa: E402
 from intoer_app.evaluation.embed_cache import CachedEmbedder  # noqa: E402
 from intoer_app.evaluation.product_walk import product_walk  # noqa: E402
-from intoer_app.evaluation.protocols import FPS, WalkSpec, all_walks  # noqa: E402
+from intoer_app.evaluation.protocols import WalkSpec, all_walks  # noqa: E402
 from intoer_app.nav.policy import PolicySettings  # noqa: E402
 from intoer_app.route.model import Landmark  # noqa: E402
 from intoer_app.speak.cue import CueKind  # noqa: E402
@@ -233,7 +235,7 @@ PLACE_KINDS = POSITION_KINDS | {CueKind.LANDMARK_AHEAD.value, CueKind.LANDMARK_R
 def score(r: WalkResult, s: PolicySettings) -> dict:
     lo, hi = r.gt_lo, r.gt_hi
     on = lo >= 0
-    horizon = int(np.ceil(s.landmark_ahead_s * FPS)) + s.landmark_ahead_frames
+    horizon = int(np.ceil(s.landmark_ahead_s * r.walk.walk_rate)) + s.landmark_ahead_frames
     by_label = {lm.label: lm.frame_index for lm in r.landmarks}
     for h in r.heard:
         q = min(h.q, len(lo) - 1)
@@ -352,10 +354,10 @@ def _pct(c: tuple[int, int]) -> str:
     return "–" if c[1] == 0 else f"{c[0]}/{c[1]} ({100.0 * c[0] / c[1]:.0f} %)"
 
 
-def _delays(ds: list[int | None]) -> str:
+def _delays(ds: list[int | None], fps: float) -> str:
     if not ds:
         return "–"
-    return ", ".join("never" if d is None else f"{d} f / {d / FPS:.0f} s" for d in ds)
+    return ", ".join("never" if d is None else f"{d} f / {d / fps:.0f} s" for d in ds)
 
 
 def table(results: list[WalkResult]) -> str:
@@ -366,18 +368,19 @@ def table(results: list[WalkResult]) -> str:
             "longest unlocalized on route |")
     rows = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in results:
-        s = r.scores
+        s, fps = r.scores, r.walk.walk_rate
         rows.append(
             f"| {r.walk.name} | {r.n_route} / {r.n_query} | {s['matcher_precision']:.2f} / "
             f"{s['matcher_recall']:.2f} | {_pct(s['position'])} | {_pct(s['landmark'])} | "
-            f"{_delays(s['off_delay'])} | {_delays(s['back_delay'])} | {_delays(s['join_delay'])} | "
+            f"{_delays(s['off_delay'], fps)} | {_delays(s['back_delay'], fps)} | {_delays(s['join_delay'], fps)} | "
             f"{s['false_off']} | "
             f"{s['state_cues'][0]} / {s['state_cues'][1]} | "
-            f"{s['longest_silence_on'] / FPS:.0f} s | {s['longest_unlocalized_on'] / FPS:.0f} s |")
+            f"{s['longest_silence_on'] / fps:.0f} s | {s['longest_unlocalized_on'] / fps:.0f} s |")
     return "\n".join(rows)
 
 
-PACE_PROTOCOLS = ("pace_1", "pace_0.5", "pace_0.67", "pace_1.5", "pace_2", "pace_var", "stops")
+PACE_PROTOCOLS = ("pace_1", "pace_0.5", "pace_0.67", "pace_1.5", "pace_2", "pace_var", "rate_0.5",
+                  "rate_0.33", "stops")
 
 
 def meets(r: WalkResult) -> list[str]:

@@ -136,3 +136,8 @@ def test_honest_protocols_hold_no_time_hole():
         assert len(w.gt) == len(w.walk_frames)
     detour = next(w for w in walks if w.protocol == "detour")
     assert (detour.gt.lo < 0).sum() > 10  # the walk really leaves the route
+    # board rate: the 2x walk's frames, on a clock that says the walker keeps the pace
+    rate, fast = (next(w for w in walks if w.name == f"gp_day_{p}") for p in ("rate_0.5", "pace_2"))
+    assert rate.walk_frames == fast.walk_frames and rate.route_frames == fast.route_frames
+    assert np.allclose(np.diff(rate.walk_times), 2.0 / rate.fps)
+    assert np.allclose(np.diff(fast.walk_times), 1.0 / fast.fps)

@@ -13,6 +13,11 @@ How real use is imitated with traverses taken at one fixed spacing:
   the walk moves ``b / a`` route frames per frame at the same frame rate -- 0.5x is a
   route of every 2nd frame walked frame by frame. Every frame is a real, distinct view;
   nothing is shown twice. A varying pace samples the walk at a smoothly varying step.
+* **board rate** (the board processes fewer frames than the camera recorded the route
+  at: a slow board, ``--max-fps``, frames dropped): the walker keeps the recording's
+  pace, and the walk keeps every 2nd / 3rd frame, on its own clock 2 / 3 s apart. The
+  same frames as the 2x walk, but here the timestamps say the walker is at the
+  recording's pace: the motion model must read time, not frame counts.
 * **stops**: the walker stands still for 5-20 frames, several times; the camera keeps
   seeing the same place with sensor noise (the frame repeated with seeded noise).
 * **detour** from a route recorded in one go: a segment is cut out of the *route* and
@@ -30,7 +35,7 @@ Pure: folders and CSVs in, plain specs out; ``evaluation/honest.py`` runs them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -77,6 +82,12 @@ class WalkSpec:
     walk_noise: tuple[int, ...] = ()
     tune: bool = False
     fps: float = FPS
+    walk_fps: float | None = None  # the walk's own frame rate when not ``fps`` (board rate)
+
+    @property
+    def walk_rate(self) -> float:
+        """Frames per second of the walk's clock."""
+        return self.fps if self.walk_fps is None else self.walk_fps
 
     @property
     def route_times(self) -> np.ndarray:
@@ -85,7 +96,7 @@ class WalkSpec:
 
     @property
     def walk_times(self) -> np.ndarray:
-        return np.arange(len(self.walk_frames)) / self.fps
+        return np.arange(len(self.walk_frames)) / self.walk_rate
 
     def landmark_frames(self) -> list[int]:
         """Route indices of the synthetic landmarks ("door 1", ...)."""
@@ -138,6 +149,14 @@ def varying_pace(t: Traverse, lo: float = 0.5, hi: float = 1.5, period: int = 40
     return paced(t, 2, 2 * pace, "pace_var")
 
 
+def board_rate(t: Traverse, every: int) -> WalkSpec:
+    """The walker at the recording's pace; the board keeps every ``every``-th frame, so
+    the walk's frames are ``every`` / fps seconds apart on its own clock."""
+    a, b = t.span
+    spec = _spec(t, f"rate_{1 / every:.2g}", np.arange(a, b), np.arange(a, b, every))
+    return replace(spec, walk_fps=FPS / every)
+
+
 def stops(t: Traverse, where=(0.2, 0.45, 0.7), lengths=(5, 12, 20)) -> WalkSpec:
     """Walk at the recording's pace, standing still ``lengths`` frames at ``where``
     (fractions of the walk); each repeated frame gets new sensor noise."""
@@ -182,7 +201,8 @@ def start_before(t: Traverse, frac: float, tag: str) -> WalkSpec:
     return _spec(t, "start_before", np.arange(a + int(frac * (b - a)), b), np.arange(a, b), tag=tag)
 
 
-PROTOCOLS = ("pace_1", "pace_0.5", "pace_0.67", "pace_1.5", "pace_2", "pace_var", "stops",
+PROTOCOLS = ("pace_1", "pace_0.5", "pace_0.67", "pace_1.5", "pace_2", "pace_var", "rate_0.5",
+             "rate_0.33", "stops",
              "detour", "shortcut", "join_mid", "start_before")
 
 
@@ -195,6 +215,8 @@ def walks_for(t: Traverse) -> list[WalkSpec]:
         paced(t, 2, 3.0, "pace_1.5"),
         paced(t, 1, 2.0, "pace_2"),
         varying_pace(t),
+        board_rate(t, 2),
+        board_rate(t, 3),
         stops(t),
         detour(t, (0.4, 0.6), "_a"),
         detour(t, (0.65, 0.8), "_b"),
