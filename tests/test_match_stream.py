@@ -11,7 +11,7 @@ import pytest
 from intoer_app.match import FlowParams
 from intoer_app.match.flow import integer_costs, motion_step_cost, solve_ortools
 from intoer_app.match.online import OnlineFlowMatcher
-from intoer_app.match.stream import advance, backtrace, expected_steps, first_row, step_costs
+from intoer_app.match.stream import JUMP_M, advance, backtrace, expected_steps, first_row, step_costs
 
 SCALE = 1000
 
@@ -70,7 +70,7 @@ def test_relocalization_cap_bounds_every_node():
         st, ptr = advance(st, d[i], h, sc, 300, z, pace0, None, 1000)
         assert min(st.m.min(), st.h.min()) == 0
         assert max(st.m.max(), st.h.max()) <= 1000
-        jumped += int(ptr.jump_m.sum())
+        jumped += int(ptr.flag(JUMP_M).sum())
     assert jumped > 0
 
 

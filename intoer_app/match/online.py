@@ -372,7 +372,7 @@ class OnlineFlowMatcher:
         h = st.h  # the step's own array: where(take, hb, h) in place
         np.copyto(h, hb, where=take)
         del hb
-        ptr.jump_h = take if ptr.jump_h is None else ptr.jump_h | take
+        ptr.add_jump_h(take)
         self._bg = bg.fold(real[ok], h[:, ok])
         return StreamState(st.m, h, st.base, real)
 

@@ -115,23 +115,46 @@ def window_min(b: np.ndarray, k: int, big: int = BIG) -> tuple[np.ndarray, np.nd
     return np.minimum(best, big), arg
 
 
+# bits of ``Pointers.flags``
+M_FROM_M, H_FROM_M, JUMP_M, JUMP_H = 1, 2, 4, 8
+
+
 @dataclass
 class Pointers:
-    """How each node of one row was reached: the advance ``s`` from the previous row
-    and the previous state (``m_from_m``: matched before), the pace the node took over
-    from, and where the relocalization cap replaced the cost."""
+    """How each node of one row was reached: the advance ``s`` from the previous row,
+    the pace the node took over from, and in ``flags`` whether the node came from a
+    matched node (``M_FROM_M`` for the matched node, ``H_FROM_M`` for the hidden one)
+    and whether the relocalization cap (or the off-route row, for a hidden node)
+    replaced its cost (``JUMP_M``, ``JUMP_H``). Four booleans in one byte: at the free
+    start of a one-hour route a row is 9 x 216k nodes and nine rows are kept."""
 
     s_m: np.ndarray  # (P, N) uint8, advance into the matched node
     s_h: np.ndarray  # (P, N) uint8, advance into the hidden node
-    m_from_m: np.ndarray  # (P, N) bool
-    h_from_m: np.ndarray  # (P, N) bool
+    flags: np.ndarray  # (P, N) uint8, the bits above
     pace_m: np.ndarray  # (P, N) uint8: pace whose node this one took over
     pace_h: np.ndarray
-    jump_m: np.ndarray | None  # (P, N) bool: cost replaced by the cap (None: no cap)
-    jump_h: np.ndarray | None
     best: tuple[int, int, bool]  # the previous row's cheapest node (pace, column, matched)
     cols: np.ndarray | None = None  # route column of each position, as ``StreamState.cols``
     held: np.ndarray | None = None  # (N,) bool: the position's previous-row node was held
+
+    @staticmethod
+    def pack(m_from_m: np.ndarray, h_from_m: np.ndarray, jump_m: np.ndarray | None,
+             jump_h: np.ndarray | None) -> np.ndarray:
+        """``flags`` from the four (P, N) booleans (None: never)."""
+        flags = m_from_m.astype(np.uint8)
+        flags |= h_from_m.astype(np.uint8) << 1
+        for bit, x in ((JUMP_M, jump_m), (JUMP_H, jump_h)):
+            if x is not None:
+                flags |= x.astype(np.uint8) * np.uint8(bit)
+        return flags
+
+    def add_jump_h(self, take: np.ndarray) -> None:
+        """Hidden nodes whose cost the off-route row replaced (a jump when followed back)."""
+        self.flags |= take.astype(np.uint8) * np.uint8(JUMP_H)
+
+    def flag(self, bit: int) -> np.ndarray:
+        """(P, N) bool of one bit."""
+        return (self.flags & bit) != 0
 
     def index_of(self, column: int) -> int:
         if self.cols is None:
@@ -228,8 +251,8 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
         jump_m, jump_h = m > relocalize, h > relocalize
         np.minimum(m, relocalize, out=m)
         np.minimum(h, relocalize, out=h)
-    return StreamState(m, h, st.base + lo), Pointers(s_m, s_h, from_m, h_from_m, pace_m, pace_h,
-                                                     jump_m, jump_h, st.best())
+    flags = Pointers.pack(from_m, h_from_m, jump_m, jump_h)
+    return StreamState(m, h, st.base + lo), Pointers(s_m, s_h, flags, pace_m, pace_h, st.best())
 
 
 def _take_over(x: np.ndarray, src: np.ndarray, switch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -256,14 +279,13 @@ def backtrace(ptrs: list[Pointers], end: tuple[int, int, bool]) -> list[tuple[in
     p, j, on = end
     for ptr in reversed(ptrs):
         k = ptr.index_of(j)
-        jump = ptr.jump_m if on else ptr.jump_h
-        if k < 0 or (jump is not None and jump[p, k]):
+        if k < 0 or ptr.flags[p, k] & (JUMP_M if on else JUMP_H):
             p, j, on = ptr.best
             out.append((p, j, on))
             continue
         p = int(ptr.pace_m[p, k] if on else ptr.pace_h[p, k])
         s = int(ptr.s_m[p, k] if on else ptr.s_h[p, k])
-        came_on = bool(ptr.m_from_m[p, k] if on else ptr.h_from_m[p, k])
+        came_on = bool(ptr.flags[p, k] & (M_FROM_M if on else H_FROM_M))
         if ptr.held is not None and not ptr.held[k - s]:
             p, j, on = ptr.best  # came from a column that was not held: a jump
         else:
