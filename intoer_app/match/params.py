@@ -32,8 +32,12 @@ class FlowParams:
     (``match/similarity.py``): a matching node costs its ``d``, a hidden node ``c``.
 
     ``c``: cost of entering a hidden (off-route) node, in the same units, or ``"auto"``
-        to derive it from the route itself (``match/hidden_cost.py``).
+        to derive it from the route itself (``match/hidden_cost.py``). "auto" ships because
+        a new route has no ground truth to tune a fixed value on (module doc), and no fixed
+        c suited every pair (docs/accuracy.md, study (d)).
     ``k_plus_1``: children per node, i.e. the route may advance 0..k frames per query frame.
+        4: the first design's; study (d) found 2-6 equal (mean F1 0.980-0.983), and paces
+        up to 2 need at least 3.
     ``step_penalty``: extra cost ``penalty * |s - e|`` on a matching->matching edge that
         advances s route frames where the pace track expects e (0 = the paper's graph): a
         stretch matched to the route should move along it at the track's pace (0.3, see
@@ -50,6 +54,10 @@ class FlowParams:
         route, so such a frame's distances move towards ``c`` (its evidence counts
         ``novelty``), and standing still is free for it under every pace hypothesis
         (walking on at the hypothesis' pace stays free too: ``still_stand``).
+        Without it a 26-frame featureless Nordland stretch "proved" one look-alike
+        summer frame 26 times and held it 11 frames past the rejoining: Nordland F1
+        0.977 -> 0.986 (docs/accuracy.md, study (h)). Walking frames on Gardens Point
+        stay below 0.8 (median 0.33): nothing there changes. 1 = every frame counts.
     ``still_baseline_s``: online: "repeats its view" compares a frame with the one at
         least this many seconds before (the previous frame when frames have no clock):
         at 10 frames/s a walking camera's next frame looks almost the same, over a
@@ -63,17 +71,15 @@ class FlowParams:
         constant-pace Nordland pair fell F1 0.991 -> 0.914 (0.1: 0.954, 0.25: 0.931,
         0.5: 0.922), beyond the 0.01 the constant-pace table may lose. Kept at 0 until a
         rule tells a standing walker from a moving camera that sees little change.
-        Without it a 26-frame featureless Nordland stretch "proved" one look-alike
-        summer frame 26 times and held it 11 frames past the rejoining: Nordland F1
-        0.977 -> 0.986 (docs/accuracy.md, study (h)). Walking frames on Gardens Point
-        stay below 0.8 (median 0.33): nothing there changes. 1 = every frame counts.
     ``paces``: the walk's pace relative to the recording (route seconds per walk
         second) is unknown -- a blind pedestrian with a cane usually walks slower than
         the helper who recorded the route, and speeds up and slows down -- so the online
         matcher keeps one track per pace hypothesis, each with its own motion prior
         centred on ``pace * dt / spacing`` route frames, from the frames' own
         timestamps (``match/stream.py``). 0.5..2 in sixths up to 1.5 (each a whole
-        number of sub-columns at ``subdivide`` 6).
+        number of sub-columns at ``subdivide`` 6). The range is the sliding window's four
+        paces (a pace-1 prior alone had broken 0.5x and 2x walks, F1 0.2-0.6 on Gardens
+        Point, e2b510a); the sixths were chosen with ``subdivide``, below.
     ``subdivide``: route columns per recorded frame (``online.SubColumns``): each pace
         then advances a whole number of columns per frame, so no track can drift at
         another pace for free (with whole frames, pace 1.5 alternated steps 1 and 2 at
@@ -101,7 +107,9 @@ class FlowParams:
         values, not tuned (with 200 candidates, every Gardens Point frame, no answer
         changed).
     ``pace_prior``: offline matcher only: cost added to a whole walk explained at a pace
-        other than 1.
+        other than 1. 0.75: with 0.5 the sliding window's F1 fell to 0.78 / 0.59 (Gardens
+        Point right vs left, night vs left), with 0.75 it was 0.96 / 0.997 (docs/accuracy.md,
+        study (d)); not measured again for the offline matcher.
     ``pace_cost``: online: cost per walk second of a track at a pace other than the
         recording's (0.025: what the sliding window of 30 frames charged per frame
         before, kept; not tuned).
@@ -128,18 +136,25 @@ class FlowParams:
         0.2 = three frames of clear evidence give 0.95), kept from the first design.
     ``switch_cost``: extra cost on edges between a matching and a hidden node, so that
         leaving or rejoining the route takes a few frames of evidence, not one odd frame.
+        0.3 since the pace hypotheses came in (0.2 before; docs/accuracy.md, matcher
+        versions, no figure for the change); a lower one was worse everywhere with the
+        sliding window (docs/accuracy.md, history). Not tuned further.
     ``f``: units of flow (the paper uses 1; 1 gives a single path).
     ``window``: query frames after the first fix during which the entry prior stays
-        (``route_entry``).
+        (``route_entry``). 30: the sliding window's W (study (d): its best mean F1,
+        0.982), kept for this when the window went (52a6132); not tuned for it.
     ``prior_frames``: weight, in pseudo-frames, of the route's own statistics used as the
         prior of the query's running mean/std until the walk has given real frames.
+        10: the first design's value, not tuned (study (c) measured the online statistics
+        with it: recall@1 0.775, against 0.793 with the whole traverse's).
     ``ratio``: ratio-test threshold of the single-frame matcher (best/second-best distance
-        in ``1 - cos`` units, accepted when below it).
+        in ``1 - cos`` units, accepted when below it). 0.9: the first design's, not tuned.
     ``min_confidence``: the online matcher answers "off route" for a matched frame whose
         confidence is below this (a wrong confident cue is worse than silence). 0.3 lifted
         off-route precision (0.70 -> 0.83, 0.82 -> 0.90 on the Gardens Point off-route
         file) at a recall cost of at most 0.04 on the aligned sets.
     ``scale``: integer scaling of costs for OR-Tools (costs are rounded to 1/scale).
+        1000: the first design's value, not tuned.
     ``solver``: ``"ortools"`` (the paper's min-cost flow, OR-Tools SimpleMinCostFlow) or
         ``"dp"`` (default: the same optimum computed as a shortest path over the same DAG,
         valid for ``f == 1``; tests check both against exhaustive enumeration). One unit
@@ -153,11 +168,17 @@ class FlowParams:
         (``match/route_entry.py``; online matcher only). A walk that starts on the
         route, anywhere along it, is unaffected. Gardens Point night walk with the first
         third of the route removed: first fix 36 -> 20 frames after reaching the start
-        (docs/guidance.md). 0 = the paper's free entry.
+        (docs/guidance.md). 0 = the paper's free entry. 0.5 / 10 / 10: the values it came
+        with (64c27c5); 0.3 or 1.0, ``entry_free`` 5 or 20 and ``entry_after`` 5 or 20 gave the same
+        20 frames. ``entry_after`` 10 lies between the at most 2 confident "off route"
+        answers in a row of walks that start on the route and the 18-69 of the walks that
+        start off it (docs/accuracy.md, study (i)).
     ``fill_gaps``: where the route's timestamps jump (a camera drop-out, refused frames,
         a part cut out), put unrecorded columns into the graph so that a path crosses
         the gap at walking pace instead of in one step (``match/route_axis.py``). Needs
-        the route's timestamps (``make_matcher(..., route_times=...)``).
+        the route's timestamps (``make_matcher(..., route_times=...)``). On by default: on
+        a route with such a hole it moved gp_detour_day's first "off route" from 34 frames
+        to 3 (docs/accuracy.md, "Route time axis").
     """
 
     c: float | Literal["auto"] = setting(

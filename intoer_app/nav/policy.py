@@ -59,6 +59,7 @@ _SECONDS = dict(lo=0, hi=3600)
 class PolicySettings:
     """Cue policy knobs (TOML table ``[policy]``). Frame counts are query frames."""
 
+    # Value: "normal", the first design's, not tuned.
     verbosity: str = setting("normal", "how much is said", choices=tuple(v.value for v in Verbosity))
     # A match below this confidence never moves the position nor counts towards "back
     # on route"; while tracking it is neutral (the matcher often answers the right place
@@ -66,56 +67,83 @@ class PolicySettings:
     # matcher's ``min_confidence`` ([match], 0.3), below which a frame has no position
     # at all: this is the higher bar for a position to be spoken (it was named
     # min_confidence too until 2026-12-15; same value, 0.5, from docs/guidance.md's sweep).
+    # Value: 0.5, the first design's (7dd85f4), kept by that sweep (run on the earlier,
+    # sliding-window matcher, as are all its figures below): the lowest swept value with
+    # every position claim right (0.4: 221/222, 0.3: 222/224 and 2 false "off route"
+    # against 1; 0.6: all right but 201 claims against 210).
     position_confidence: float = setting(0.5, "a match below this confidence never moves the spoken position",
                                          lo=0, hi=1)
     # "Off route" once this many frames speak against the track (rejected, or matched
     # elsewhere); a supporting frame takes 2 off the count. Set from the matcher's runs
     # of false rejections while truly on route (docs/guidance.md): lower it only with a
     # matcher that rarely rejects on route.
+    # Value: 5 (643b5c7; 4 in the first design, 6 in e2b510a): on the walks that start on
+    # the route, on-route rejection runs were at most 4 outside Nordland (docs/guidance.md);
+    # in its sweep 6 said "off route" late on 1 of 6 walks, 8 on 4 of 6 with 2 false
+    # against 1, and 4 only moved the slowest from 5 frames to 4.
     off_route_frames: int = setting(5, '"off route" once this many frames speak against the track',
                                     **_FRAMES1)
     # Never localized since the start (or since the camera came back): after this many
     # frames without a position fix say "Route not found yet." once -- never "off route",
     # because the matcher may simply not have settled (or it is dark).
+    # Value: 10, its first value (ed9151c, replacing start_grace_frames), not tuned.
     not_found_notice_frames: int = setting(10, 'frames without a first fix before "Route not found yet."',
                                            **_FRAMES)
     # ...and again while still not found, first after this many seconds, each interval
     # twice the last (0 disables): silence for minutes reads as a dead device.
+    # Value: 30 s, its first value (f924cb8), not tuned.
     not_found_repeat_s: float = setting(30.0, '"Route not found yet." again after this many seconds, '
                                         "doubling (0 = once)", **_SECONDS)
     # Never localized this long since the start: add "This may be the wrong route." (0
     # disables; the wrong route file is the likeliest cause by then).
+    # Value: 90 s, its first value (f924cb8), not tuned.
     wrong_route_after_s: float = setting(90.0, 'add "This may be the wrong route." after this many '
                                          "seconds without any fix (0 = never)", **_SECONDS)
     # A match counts as evidence only when the single-frame nearest neighbour lies within
     # this many route frames of it (0 disables): a sequence matcher that carries its path
     # along the route while the frames themselves point elsewhere (walking through a part
     # that is not on the route) is not evidence of a position.
+    # Value: 0 (off), from docs/guidance.md's sweep (e2b510a): 4 removed about a fifth of the
+    # right position claims, mostly at night (last sweep: 173 claims against 210).
     nn_agree_frames: int = setting(0, "a match counts only within this many frames of the nearest neighbour"
                                    " (0 = off)", **_FRAMES)
     # Consecutive confident, mutually consistent matches before "back on route"
     # (a single rejected frame inside the run is tolerated).
+    # Value: 5, the first design's (said on the 5th, within the 10-frame target), kept by
+    # docs/guidance.md's sweep: 3 and 4 gave 3 and 2 wrong position claims, 6 no gain.
     back_on_frames: int = setting(5, 'consistent confident matches before "back on route"', **_FRAMES1)
     # Count the sequence matcher's revised answers for the last few frames
     # (``MatchResult.recent``) towards that run when its newest answer has at least
     # ``path_min_confidence``: when the walker rejoins, the window solution moves the
     # change several frames back at once, so the sustained run is there frames before
     # the per-frame answers alone show it (0.5 also let look-alike stretches through).
+    # Values (643b5c7, docs/guidance.md): path_evidence took "back on route" within 10
+    # frames from 4/8 to 6/8 (off, in the last sweep: first fix within 10 frames 1/4, not 3/4);
+    # path_min_confidence 0.7 from its sweep: 0.5 gave 3 wrong position claims and 3 false
+    # "off route", 0.6 2 wrong claims, 0.8 a first fix missed (2/4 within 10 frames).
     path_evidence: bool = setting(True, "count the sequence matcher's revised recent answers as evidence")
     path_min_confidence: float = setting(0.7, "newest-answer confidence needed for path_evidence", lo=0, hi=1)
     # "Back on route" (and relocalizing while on route) needs the run to advance at this
     # fraction of the recorded pace (0 disables; the first fix may stand still).
+    # Value: 0.3 (643b5c7): the rule came from nordland_detour, where the matcher sat on one
+    # look-alike frame for 16 frames (docs/guidance.md; 0 then gave 5 wrong position claims
+    # of 213 at 311f156; the same figures in the last sweep). Only 0 was swept: 0.3 itself
+    # is the first value, not tuned.
     min_rejoin_pace: float = setting(0.3, "back on route needs this fraction of the recorded pace (0 = off)",
                                      lo=0, hi=10)
     # Per query frame, how far the route index may step back / forward and still be
     # consistent. Forward 4 = walking up to 4x faster than recorded when the walk is
     # processed at the recording's frame rate; raise it if queries are sparser.
+    # Values: the first design's, not tuned (forward 4 stands for the 4x above).
     max_step_back: int = setting(3, "route frames a consistent match may step back per query frame",
                                  **_FRAMES)
     max_step_forward: int = setting(4, "route frames a consistent match may step forward per query frame",
                                     **_FRAMES1)
     # Position = robust line (Theil-Sen) through the confident matches of the last
     # ``pace_window_s`` seconds (at least ``position_window`` matches), read at "now".
+    # Values: position_window 5, the first design's, not tuned; pace_window_s 10 s (6 s in
+    # the first design) from docs/guidance.md (e2b510a): 82/96 position claims right
+    # against 77/93 with 6 s on that day's matcher (later sweeps: 6 s as good).
     position_window: int = setting(5, "fewest confident matches the position line is fitted through",
                                    **_FRAMES1)
     pace_window_s: float = setting(10.0, "seconds of confident matches the position line is fitted through",
@@ -123,39 +151,52 @@ class PolicySettings:
     # A position is spoken (progress, landmarks, arrival, where-am-I) only on a frame
     # whose own match lies within this many route frames of that line: a matcher that
     # lags or sticks shows up as a residual, and then silence beats a wrong position.
+    # Value: 2.0, its first value (ed9151c), kept by docs/guidance.md's sweep: 1.0 lost 3
+    # landmark cues (on e2b510a's matcher also its one "back on route" within 10 frames),
+    # 3.0 was no better.
     tight_residual_frames: float = setting(2.0, "a position is spoken only if the frame's match is this close"
                                            " to the line", lo=0, lo_open=True, hi=100_000)
     # Progress cadence in percent of the route (0 disables); detailed uses its own.
+    # Values: the first design's (25 and 10), not tuned.
     progress_step_percent: float = setting(25.0, "progress cue every this many percent (0 = off)", lo=0,
                                            hi=100)
     detailed_progress_step_percent: float = setting(10.0, "progress cadence in detailed verbosity (0 = off)",
                                                     lo=0, hi=100)
     # Announce a landmark when it is this many seconds ahead at the current pace...
+    # Value: 8 s, the first design's, not tuned.
     landmark_ahead_s: float = setting(8.0, "announce a landmark this many seconds ahead", **_SECONDS)
     # ...or, when no pace is known (no timestamps, standing still), this many frames.
+    # Value: 8, the first design's, not tuned.
     landmark_ahead_frames: int = setting(8, "...or this many frames ahead when no pace is known", **_FRAMES)
     # "Ahead" must have been heard out in full this many seconds before the landmark is
     # reached at the current pace (the cue's deadline: the audio engine, which knows how
     # long the words take, drops it rather than run it into "reached").
+    # Value: 1 s, its first value (f924cb8), not tuned (docs/heard.md reports it, no sweep).
     reached_gap_s: float = setting(1.0, '"ahead" must be heard out this many seconds before the '
                                    "landmark", lo=0, hi=60)
     # Within this many route frames of a landmark counts as reached (0: at or past it;
     # 1 was early by one frame on Nordland's +-1 tolerance, docs/guidance.md).
+    # Value: 0 (1 in the first design), for that reason (ed9151c).
     landmark_reached_frames: int = setting(0, "within this many frames of a landmark counts as reached",
                                            **_FRAMES)
     # "Arrived" once the position is within this many frames of the last route frame.
+    # Value: 2, the first design's, not tuned.
     arrive_frames: int = setting(2, '"Arrived" within this many frames of the route\'s end', **_FRAMES)
     # After "Arrived", a new position fix (or relocalization) at least this many route
     # frames before the end means the arrival was mistaken or the walk goes round again:
     # guidance resumes from there, and the walker is told.
+    # Value: 10, its first value (f924cb8), not tuned.
     rearm_frames: int = setting(10, 'after "Arrived", a fix this many frames before the end resumes '
                                 "guidance", **_FRAMES)
     # Repeat "still off route" this often while off route (0 disables; not in quiet).
+    # Value: 30 s, the first design's, not tuned.
     off_route_reminder_s: float = setting(30.0, 'repeat "still off route" this often (0 = off)', **_SECONDS)
     # Detailed only: a soft tick this often while confidently on route (0 disables).
+    # Value: 10 s, the first design's, not tuned.
     tick_every_s: float = setting(10.0, "detailed: a soft tick this often while on route (0 = off)",
                                   **_SECONDS)
     # where_am_i answers with a position only if a confident match is this recent.
+    # Value: 3 s, the first design's, not tuned.
     position_fresh_s: float = setting(3.0, "where am I answers a position only from a match this recent",
                                       lo=0, lo_open=True, hi=3600)
 
