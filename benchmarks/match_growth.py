@@ -39,18 +39,27 @@ def p50_ms(route: Path, queries: np.ndarray, mode: str, pushes: int) -> float:
     return float(m["match_ms_p50"])
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
-    ap.add_argument("--lengths", default="200,1000,3000,10000")
-    ap.add_argument("--pushes", type=int, default=40)
-    ap.add_argument("--png", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "img" / "match_growth.png")
+def growth_setup(argv: list[str] | None, doc: str, lengths: str, pushes: int, png: str):
+    """The growth benchmarks' shared start: flags, then the model and the real Nordland
+    summer codes to tile routes from and winter codes to walk them with. None when the
+    data is missing (said on stderr)."""
+    ap = argparse.ArgumentParser(description=doc.split("\n")[1])
+    ap.add_argument("--lengths", default=lengths)
+    ap.add_argument("--pushes", type=int, default=pushes)
+    ap.add_argument("--png", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "img" / png)
     a = ap.parse_args(argv)
     if not NL.is_dir():
         print(f"Nordland not found at {NL}; nothing to measure", file=sys.stderr)
-        return 2
+        return None
     emb = Embedder(threads=1)
-    tile, queries = _codes(NL / "summer", emb), _codes(NL / "winter", emb)
-    lengths = [int(v) for v in a.lengths.split(",")]
+    return a, emb, _codes(NL / "summer", emb), _codes(NL / "winter", emb), [int(v) for v in a.lengths.split(",")]
+
+
+def main(argv: list[str] | None = None) -> int:
+    setup = growth_setup(argv, __doc__, "200,1000,3000,10000", 40, "match_growth.png")
+    if setup is None:
+        return 2
+    a, emb, tile, queries, lengths = setup
     rows = {"all": [], "auto": []}
     print(f"{'frames':>8} {'exact ms':>9} {'sparse ms':>9}")
     with tempfile.TemporaryDirectory(prefix="intoer-growth-") as tmp:

@@ -13,35 +13,24 @@ and, for comparison, the sliding-window matcher's figures as issue 13 measured t
 
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from intoer_app.commands.bench import _codes
-from intoer_app.embed.embedder import Embedder
 from intoer_app.evaluation import bench as B
 from intoer_app.evaluation.plots import loglog_png
-
-NL = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "nordland_seqslam_64x32"
+from match_growth import growth_setup
 # issue 13's table (2-core x86, before the streaming matcher): frames -> peak RSS in MB
 SLIDING_WINDOW_MB = {200: 130.0, 1000: 270.0, 10000: 1700.0, 36000: 3800.0, 100000: 4200.0}
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[1])
-    ap.add_argument("--lengths", default="1000,3000,10000,36000,100000")
-    ap.add_argument("--pushes", type=int, default=20)
-    ap.add_argument("--png", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "img" / "match_memory.png")
-    a = ap.parse_args(argv)
-    if not NL.is_dir():
-        print(f"Nordland not found at {NL}; nothing to measure", file=sys.stderr)
+    setup = growth_setup(argv, __doc__, "1000,3000,10000,36000,100000", 20, "match_memory.png")
+    if setup is None:
         return 2
-    emb = Embedder(threads=1)
-    tile, queries = _codes(NL / "summer", emb), _codes(NL / "winter", emb)
-    lengths = [int(v) for v in a.lengths.split(",")]
+    a, emb, tile, queries, lengths = setup
     peak, loaded = [], []
     print(f"{'frames':>8} {'peak MB':>8} {'after load MB':>14} {'codes MB':>9}")
     with tempfile.TemporaryDirectory(prefix="intoer-memory-") as tmp:
