@@ -391,8 +391,9 @@ def build(cls: type[T], section: str, table: dict[str, dict[str, Any]],
     values.update({k: v for k, v in (overrides or {}).items() if v is not None})
     decls = {d.name: d for d in declared(cls, _EXTRA.get(cls, ()))}
     unknown = sorted(set(values) - set(decls))
-    if unknown and (section, unknown[0]) in RENAMED:
-        raise ConfigError(_unknown_key(source, section, unknown[0], list(decls)))
+    renamed = [k for k in unknown if (section, k) in RENAMED]
+    if renamed:
+        raise ConfigError(_unknown_key(source, section, renamed[0], list(decls)))
     if unknown:
         raise ConfigError(f"{source}: unknown key(s) in [{section}]: {', '.join(unknown)} "
                           f"(known: {', '.join(decls)})")

@@ -287,7 +287,8 @@ class OnlineFlowMatcher:
         # distances of the frames this step needs (all of them when stepping every column)
         frames = None
         if real is not None:
-            cols_needed = np.unique(np.concatenate([self._sub.lo[real[real >= 0]], self._sub.hi[real[real >= 0]]]))
+            stepped = real[real >= 0]
+            cols_needed = np.unique(np.concatenate([self._sub.lo[stepped], self._sub.hi[stepped]]))
             frames = self.axis.frame_of[cols_needed]
             frames = frames[frames >= 0]
         sim = self.route.cos(z, frames)

@@ -150,12 +150,12 @@ class RouteVectors:
         """Cosine of ``zq`` (standardized, unit) with route frames ``frames`` (all: None)."""
         w = (self.b * zq).astype(np.float32)
         base = float(self.a @ zq)
-        at = np.arange(len(self)) if frames is None else np.asarray(frames)
-        out = np.empty(at.size, np.float32)
-        for i in range(0, at.size, CHUNK):  # a chunk of rows as floats at a time, never the route
-            rows = self.rows[i:i + CHUNK] if frames is None else self.rows[at[i:i + CHUNK]]
+        at = None if frames is None else np.asarray(frames)
+        out = np.empty(len(self) if at is None else at.size, np.float32)
+        for i in range(0, out.size, CHUNK):  # a chunk of rows as floats at a time, never the route
+            rows = self.rows[i:i + CHUNK] if at is None else self.rows[at[i:i + CHUNK]]
             out[i:i + CHUNK] = base + rows.astype(np.float32, copy=False) @ w
-        return out / self.norm[at]
+        return out / (self.norm if at is None else self.norm[at])
 
     def _x(self, frames) -> np.ndarray:
         """Standardized rows of ``frames`` as floats, built in place (one float array)."""

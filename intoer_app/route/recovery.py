@@ -15,8 +15,7 @@ import sqlite3
 from pathlib import Path
 
 from intoer_app.errors import RouteFileError
-from intoer_app.route.store import remove_route_file
-from intoer_app.route.store import finish_route, route_summary
+from intoer_app.route.store import finish_route, remove_route_file, route_summary
 
 log = logging.getLogger(__name__)
 
