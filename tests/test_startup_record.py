@@ -100,7 +100,21 @@ def test_kill_in_the_first_second_does_not_block_the_name(tmp_path):
     assert route_summary(route)["complete"] is True
 
 
-@pytest.mark.parametrize("kind", ["empty_file", "one_frame"])
+# killed inside SQLite's first transaction on the file, with pages already written:
+# the file and a hot rollback journal (1 in 12 kills in the first instant left this)
+_KILLED_IN_FIRST_TRANSACTION = r"""
+import os, sqlite3, sys
+db = sqlite3.connect(sys.argv[1], isolation_level=None)
+db.execute("PRAGMA cache_size=1")
+db.execute("BEGIN")
+db.execute("CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+for i in range(200):
+    db.execute("INSERT INTO meta VALUES (?, ?)", (str(i), "x" * 4000))
+os._exit(0)
+"""
+
+
+@pytest.mark.parametrize("kind", ["empty_file", "one_frame", "hot_journal"])
 def test_worthless_leftovers_are_cleared(tmp_path, kind):
     from intoer_app.embed.embedder import Embedder
 
@@ -108,6 +122,9 @@ def test_worthless_leftovers_are_cleared(tmp_path, kind):
     route = tmp_path / "r.sqlite"
     if kind == "empty_file":
         route.write_bytes(b"")  # killed before SQLite wrote a page
+    elif kind == "hot_journal":
+        subprocess.run([sys.executable, "-c", _KILLED_IN_FIRST_TRANSACTION, str(route)], check=True)
+        assert Path(f"{route}-journal").exists()
     else:
         emb = Embedder()
         w = RouteWriter(route, manifest_sha256=emb.manifest_sha256, dim=emb.dim)

@@ -27,6 +27,18 @@ def _frame_count(path: Path) -> int | None:
     finished route or anything other than an empty or unfinished route."""
     if path.stat().st_size == 0:
         return 0  # killed before SQLite wrote its first page
+    if Path(f"{path}-journal").exists():
+        # killed while SQLite was setting the file up (switching it to WAL, creating the
+        # tables): a read-only connection cannot roll that back, so open it once for
+        # writing, which is SQLite's own crash recovery
+        try:
+            rw = sqlite3.connect(path)
+            try:
+                rw.execute("SELECT count(*) FROM sqlite_master").fetchone()
+            finally:
+                rw.close()
+        except sqlite3.Error:
+            return None
     try:
         db = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
     except sqlite3.Error:

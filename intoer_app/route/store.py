@@ -71,7 +71,11 @@ class RouteWriter:
         self.dim = dim
         self._db = sqlite3.connect(self.path, check_same_thread=False)
         self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.executescript(_SCHEMA)
+        # one transaction: a recording killed in its first instant leaves either no tables
+        # or all of them (executescript alone commits each CREATE TABLE by itself, and a
+        # file with only some of them is not recognizable as an empty recording, so its
+        # name would stay taken)
+        self._db.executescript(f"BEGIN;\n{_SCHEMA}\nCOMMIT;")
         meta = {
             "schema_version": str(SCHEMA_VERSION),
             "manifest_sha256": manifest_sha256,
@@ -156,9 +160,11 @@ class RouteWriter:
             self._db.close()
 
 
-def route_file_paths(path: Path) -> tuple[Path, Path, Path]:
-    """A route file and the write-ahead log and shared-memory files SQLite keeps beside it."""
-    return Path(path), Path(f"{path}-wal"), Path(f"{path}-shm")
+def route_file_paths(path: Path) -> tuple[Path, Path, Path, Path]:
+    """A route file and the write-ahead log and shared-memory files SQLite keeps beside it,
+    and the rollback journal a recording killed while SQLite was setting the file up
+    leaves (left behind a removed file, it would be played into the next one)."""
+    return Path(path), Path(f"{path}-wal"), Path(f"{path}-shm"), Path(f"{path}-journal")
 
 
 def remove_route_file(path: Path) -> None:
