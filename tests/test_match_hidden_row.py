@@ -100,8 +100,10 @@ def test_sparse_answers_a_detour_and_a_slower_pace_as_every_column_does():
     after = np.arange(200, 300)
     query = np.concatenate([route[slow], away, route[after]])
     query = (query + rng.normal(0, 0.3, query.shape)).astype(np.float32)
-    a, b, _ = _both(route, mean, std, query, np.arange(len(query), dtype=float))
+    a, b, some = _both(route, mean, std, query, np.arange(len(query), dtype=float))
     assert [r.route_index for r in a] == [r.route_index for r in b]
+    # the same recent paths, though the sparse rows keep pointers of kept positions only
     assert [r.recent for r in a] == [r.recent for r in b]
+    assert any(p.slot is not None and p.s_m.shape[1] < p.cols.size for p in some._ptrs)
     off = [r.route_index for r in b[len(slow) + 8:len(slow) + len(away)]]
     assert off.count(None) >= len(off) - 2  # the detour is answered "off route"

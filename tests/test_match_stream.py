@@ -11,14 +11,16 @@ import pytest
 from intoer_app.match import FlowParams
 from intoer_app.match.flow import integer_costs, motion_step_cost, solve_ortools
 from intoer_app.match.online import OnlineFlowMatcher
-from intoer_app.match.stream import JUMP_M, advance, backtrace, expected_steps, first_row, step_costs
+from intoer_app.errors import ConfigError
+from intoer_app.match.stream import COST, JUMP_M, StreamState, advance, backtrace, expected_steps, first_row, step_costs
 
 SCALE = 1000
 
 
-def _stream(cost: np.ndarray, c: float, steps: np.ndarray, switch: float):
+def _stream(cost: np.ndarray, c: float, steps: np.ndarray, switch: float, block: int | None = None):
     """Run the streaming recursion over a whole matrix, one pace, no cap, and return
-    (cost, columns, matched) of its cheapest path, backtraced over every row."""
+    (cost, columns, matched) of its cheapest path, backtraced over every row (``block``:
+    columns stepped at a time, None = the default)."""
     mi, hi = integer_costs(cost, c, SCALE)
     sw = int(round(switch * SCALE))
     sc = np.rint(np.asarray(steps)[None, :] * SCALE).astype(np.int64)
@@ -27,7 +29,8 @@ def _stream(cost: np.ndarray, c: float, steps: np.ndarray, switch: float):
     st = first_row(mi[0], hi[0], 1, pace0, zero)
     ptrs = []
     for i in range(1, cost.shape[0]):
-        st, ptr = advance(st, mi[i], hi[i], sc, sw, zero, pace0, None, None)
+        more = {} if block is None else {"block": block}
+        st, ptr = advance(st, mi[i], hi[i], sc, sw, zero, pace0, None, None, **more)
         ptrs.append(ptr)
     end = st.best()
     total = st.base + int(st.m[0, end[1]] if end[2] else st.h[0, end[1]])
@@ -35,10 +38,12 @@ def _stream(cost: np.ndarray, c: float, steps: np.ndarray, switch: float):
     return total, np.array([j for _, j, _ in path]), np.array([m for _, _, m in path])
 
 
+@pytest.mark.parametrize("block", [None, 3])
 @pytest.mark.parametrize("seed", range(12))
-def test_stream_equals_ortools_min_cost_flow(seed):
+def test_stream_equals_ortools_min_cost_flow(seed, block):
     """Same optimum cost and the same path as OR-Tools on the paper's graph with the
-    motion prior and the switch cost (random real-valued costs: no ties)."""
+    motion prior and the switch cost (random real-valued costs: no ties); also when the
+    row is stepped a few columns at a time, as a wide row is."""
     rng = np.random.default_rng(seed)
     t, n = rng.integers(3, 14), rng.integers(4, 25)
     cost = rng.uniform(0.2, 1.6, (t, n))
@@ -50,10 +55,47 @@ def test_stream_equals_ortools_min_cost_flow(seed):
     c, switch, k = float(rng.uniform(0.7, 1.1)), float(rng.choice([0.0, 0.3])), 4
     steps = motion_step_cost(k, 0.2, float(rng.choice([0.5, 1.0, 2.0])))
     ref = solve_ortools(cost, c, k, 1, SCALE, steps, switch)
-    total, cols, matched = _stream(cost, c, steps, switch)
+    total, cols, matched = _stream(cost, c, steps, switch, block)
     assert total == ref.cost
     assert np.array_equal(matched, ref.matched)
     assert np.array_equal(cols[matched], ref.columns[matched])
+
+
+@pytest.mark.parametrize("block", [5, 64, 999])
+def test_a_row_stepped_in_blocks_is_the_row_stepped_whole(block):
+    """Nine paces, pace switches, blockers, the cap: stepping a wide row a block of
+    columns at a time (over its own arrays) gives every cost and pointer of stepping it
+    at once."""
+    rng = np.random.default_rng(block)
+    p, n = 9, 1000
+    m0, h0 = rng.integers(0, 9000, (p, n)), rng.integers(0, 9000, (p, n))
+    m0[:, rng.integers(0, n, 80)] = 2**29
+    d, c, e = rng.integers(0, 2000, n), np.full(n, 700), rng.integers(0, 300, n)
+    sc = step_costs(np.linspace(0.5, 2.0, p) * 6, 50, 0.3, 1, 32)
+    switch = rng.integers(0, 500, (p, p))
+    np.fill_diagonal(switch, 0)
+    cost = rng.integers(0, 30, p)
+    state = lambda: StreamState(m0.astype(COST), h0.astype(COST))  # noqa: E731
+    whole = advance(state(), d, c, sc, 300, e, cost, switch, 8000, block=n)
+    parts = advance(state(), d, c, sc, 300, e, cost, switch, 8000, block=block)
+    assert whole[0].base == parts[0].base
+    assert np.array_equal(whole[0].m, parts[0].m) and np.array_equal(whole[0].h, parts[0].h)
+    for name in ("s_m", "s_h", "flags", "paces"):
+        assert np.array_equal(getattr(whole[1], name), getattr(parts[1], name)), name
+    assert whole[1].best == parts[1].best
+
+
+def test_costs_are_32_bit_and_the_scale_keeps_them_in_range():
+    """The step holds costs in 32 bits; a ``scale`` that could overflow them is refused
+    in one line naming the setting."""
+    st = first_row(np.arange(6), np.full(6, 3), 2, np.zeros(2, np.int64), np.zeros(6, np.int64))
+    st, _ = advance(st, np.arange(6), np.full(6, 3), np.zeros((2, 2), np.int64), 1, np.zeros(6, np.int64),
+                    np.zeros(2, np.int64), None, None)
+    assert st.m.dtype == COST and st.h.dtype == COST
+    with pytest.raises(ConfigError, match="scale"):
+        FlowParams(scale=10**6)
+    with pytest.raises(ConfigError, match="at most 16 paces"):  # a pace takes 4 bits of a pointer
+        FlowParams(paces=tuple(np.linspace(0.5, 2.0, 17)))
 
 
 def test_relocalization_cap_bounds_every_node():

@@ -41,7 +41,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from ortools.graph.python import min_cost_flow
 
 from intoer_app.errors import IntoerError
 from intoer_app.match.stream import shift_min, window_min
@@ -197,6 +196,10 @@ def solve_ortools(
     add(mid[-1, kl], np.ones(kl.size, np.int64), 1, np.zeros(kl.size, np.int64))
 
     tail, head = np.concatenate(tails), np.concatenate(heads)
+    # imported here: the online navigator never solves with OR-Tools, and loading it
+    # costs a small board 16 MB and a start-up
+    from ortools.graph.python import min_cost_flow
+
     solver = min_cost_flow.SimpleMinCostFlow()
     arcs = solver.add_arcs_with_capacity_and_unit_cost(tail, head, np.concatenate(caps), np.concatenate(costs))
     solver.set_node_supply(0, f)

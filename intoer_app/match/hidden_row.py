@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from intoer_app.match.stream import COST
+
 
 @dataclass(frozen=True)
 class HiddenRow:
@@ -32,20 +34,21 @@ class HiddenRow:
     ``n``) at cost ``values[p, i]`` for pace track ``p``; ``starts[0] == 0``."""
 
     starts: np.ndarray  # (S,) int64, increasing
-    values: np.ndarray  # (P, S) int64
+    values: np.ndarray  # (P, S) COST
     n: int
 
     @classmethod
     def constant(cls, n: int, values: np.ndarray) -> "HiddenRow":
         """Every column at ``values[p]`` for pace ``p``."""
-        return cls(np.zeros(1, np.int64), np.asarray(values, np.int64).reshape(-1, 1), int(n))
+        return cls(np.zeros(1, np.int64), np.asarray(values, COST).reshape(-1, 1), int(n))
 
-    def _piece(self, cols: np.ndarray) -> np.ndarray:
+    def piece(self, cols: np.ndarray) -> np.ndarray:
+        """The piece each of the columns ``cols`` lies in."""
         return np.maximum(np.searchsorted(self.starts, np.asarray(cols, np.int64), side="right") - 1, 0)
 
     def at(self, cols: np.ndarray) -> np.ndarray:
         """(P, len(cols)) costs of the columns ``cols`` (any order)."""
-        return self.values[:, self._piece(cols)]
+        return self.values[:, self.piece(cols)]
 
     def min(self) -> int:
         return int(self.values.min())
@@ -60,22 +63,27 @@ class HiddenRow:
         capped."""
         ends = np.append(self.starts[1:], self.n) + (k - 1)
         x = np.unique(np.concatenate([self.starts, ends[ends < self.n]]))
-        lo, hi = self._piece(np.maximum(x - (k - 1), 0)), self._piece(x)
+        lo, hi = self.piece(np.maximum(x - (k - 1), 0)), self.piece(x)
         v = self.values[:, hi]
         for t in range(int((hi - lo).max()) if x.size else 0):  # pieces inside the window
             v = np.minimum(v, self.values[:, np.minimum(lo + t, hi)])
-        v = v + np.asarray(add, np.int64)[:, None]
+        v = v + np.asarray(add, COST)[:, None]
         if switch is not None and v.shape[0] > 1:
-            v = (v[:, None, :] + switch[:, :, None]).min(axis=0)
+            v = (v[:, None, :] + np.asarray(switch, COST)[:, :, None]).min(axis=0)
         if cap is not None:
             v = np.minimum(v, cap)
         return _merged(x, v, self.n)
 
-    def fold(self, cols: np.ndarray, values: np.ndarray) -> "HiddenRow":
+    def fold(self, cols: np.ndarray, values: np.ndarray, where: np.ndarray | None = None) -> "HiddenRow":
         """The row with ``values`` (P, len(cols)) at the sorted columns ``cols`` where they
-        are cheaper."""
-        cols, values = np.asarray(cols, np.int64), np.asarray(values, np.int64)
-        lower = (values < self.at(cols)).any(axis=0)
+        are cheaper (only at the columns ``where`` says, None: all)."""
+        cols, values = np.asarray(cols, np.int64), np.asarray(values, COST)
+        piece = self.piece(cols)
+        lower = np.zeros(cols.size, bool)
+        for v, row in zip(values, self.values):  # one pace at a time: (P, N) is large at the free start
+            lower |= v < row[piece]
+        if where is not None:
+            lower &= where
         if not lower.any():
             return self
         c, v = cols[lower], values[:, lower]
@@ -91,4 +99,4 @@ def _merged(x: np.ndarray, v: np.ndarray, n: int) -> HiddenRow:
     """Pieces at sorted starts ``x`` (x[0] == 0), (P, S) values, equal neighbours joined."""
     keep = np.ones(x.size, bool)
     keep[1:] = (v[:, 1:] != v[:, :-1]).any(axis=0)
-    return HiddenRow(x[keep].astype(np.int64), v[:, keep].astype(np.int64), n)
+    return HiddenRow(x[keep].astype(np.int64), v[:, keep].astype(COST), n)

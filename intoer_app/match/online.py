@@ -50,7 +50,7 @@ from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import RouteAxis, usual_spacing
 from intoer_app.match.route_entry import RouteEntry
 from intoer_app.match.similarity import RunningStandardizer, discount_evidence, novelty
-from intoer_app.match.stream import BIG, Pointers, StreamState, advance, backtrace, expected_steps, first_row, step_costs
+from intoer_app.match.stream import BIG, COST, Pointers, StreamState, advance, backtrace, expected_steps, first_row, step_costs
 
 VIEW_HISTORY = 64  # query views kept for the stand-still baseline (over 6 s at 10 frames/s)
 # sub-columns: below this, stepping every column is faster (measured 2026-12-15 on real
@@ -174,7 +174,7 @@ class OnlineFlowMatcher:
         n = self.axis.frame_of.size
         self._sub = SubColumns(n, p.subdivide)
         hid = np.broadcast_to(np.asarray(self.axis.hidden_costs(self.c), np.float64), (n,))
-        self._hid = np.rint(self._sub.spread(hid) * p.scale).astype(np.int64)
+        self._hid = np.rint(self._sub.spread(hid) * p.scale).astype(COST)
         self._recorded = None if self.axis.recorded is None else self._sub.spread_mask(self.axis.recorded)
         self._sw = int(round(p.switch_cost * p.scale))
         self._cap = int(round(p.relocalize_cost * p.scale)) if p.relocalize_cost > 0 else None
@@ -183,7 +183,7 @@ class OnlineFlowMatcher:
         self._paces = np.asarray(p.paces, np.float64)
         # changing pace by dv costs pace_switch_cost * dv (0.5 -> 1.5 at once: 1 x cost)
         self._pace_switch = np.rint(np.abs(self._paces[:, None] - self._paces[None, :])
-                                    * p.pace_switch_cost * p.scale).astype(np.int64)
+                                    * p.pace_switch_cost * p.scale).astype(COST)
         self._std = RunningStandardizer(route_mean, route_std, p.prior_frames)
         self._entry = RouteEntry(p.entry_prior, p.entry_free, p.entry_after, p.window,
                                  p.entry_off_confidence, p.entry_fix_confidence)
@@ -297,20 +297,20 @@ class OnlineFlowMatcher:
         frame_cost = discount_evidence(frame_cost, self.c, new)
         col_cost[self._col_of_frame if frames is None else self._col_of_frame[frames]] = frame_cost
         at = None if real is None else np.where(real >= 0, real, 0)
-        d = np.rint(self._sub.spread_at(col_cost, at) * p.scale).astype(np.int64)
+        d = np.rint(self._sub.spread_at(col_cost, at) * p.scale).astype(COST)
         hid = self._hid if at is None else self._hid[at]
         d = np.where(d < hid + 2 * self._sw, d, BIG)  # dominated: "off route" is cheaper
         entry_cols = self._entry.costs(self.axis.frame_of.size)
-        entry = np.zeros(d.size, np.int64) if entry_cols is None else \
-            np.rint(self._sub.spread_at(entry_cols, at) * p.scale).astype(np.int64)
+        entry = np.zeros(d.size, COST) if entry_cols is None else \
+            np.rint(self._sub.spread_at(entry_cols, at) * p.scale).astype(COST)
         # what joining costs where a track may be one frame on (the entry prior rises)
         entry_ahead = entry if entry_cols is None or at is None else np.rint(self._sub.spread_at(
-            entry_cols, np.minimum(at + sc.shape[1] - 1, self._sub.n_sub - 1)) * p.scale).astype(np.int64)
+            entry_cols, np.minimum(at + sc.shape[1] - 1, self._sub.n_sub - 1)) * p.scale).astype(COST)
         if real is not None:
             blocker = real < 0
             d[blocker], hid = BIG, np.where(blocker, BIG, hid)
             entry[blocker] = 0
-        pace_cost = np.where(self._paces == 1.0, 0, int(round(p.pace_cost * dt * p.scale))).astype(np.int64)
+        pace_cost = np.where(self._paces == 1.0, 0, int(round(p.pace_cost * dt * p.scale))).astype(COST)
         if self._state is None:
             st = first_row(d, hid, self._paces.size, pace_cost, entry)
             self._state = StreamState(st.m, st.h, st.base, real)
@@ -330,7 +330,9 @@ class OnlineFlowMatcher:
         # the answer reads every node stepped this frame; only then are the ones that
         # cannot change any later answer let go
         res = self._answer(z, sim, frames, near, col_cost, timestamp)
-        self._state = self._prune(self._state, entry_ahead)
+        self._state, keep = self._prune(self._state, entry_ahead)
+        if keep is not None and self._ptrs and self._ptrs[-1].cols is real and not keep.all():
+            self._ptrs[-1] = self._ptrs[-1].kept(keep)
         return res
 
     def _gather(self, real: np.ndarray | None) -> tuple[StreamState, np.ndarray | None]:
@@ -343,18 +345,22 @@ class OnlineFlowMatcher:
         cap = self._cap if self._cap is not None else BIG
         n_p, L = st.m.shape[0], real.size
         pos = np.flatnonzero(real >= 0)
-        m = np.full((n_p, L), BIG, np.int64)
-        h = np.full((n_p, L), BIG, np.int64)
+        m = np.full((n_p, L), BIG, COST)
+        h = np.full((n_p, L), BIG, COST)
         m[:, pos] = cap
-        h[:, pos] = np.minimum(self._bg.at(real[pos]), cap)
+        piece = self._bg.piece(real[pos])
         held = np.zeros(L, bool)
         have = st.cols
+        at, src = pos[:0], pos[:0]
         if have.size:
             idx = np.minimum(np.searchsorted(have, real[pos]), have.size - 1)
             found = have[idx] == real[pos]
-            m[:, pos[found]] = st.m[:, idx[found]]
-            h[:, pos[found]] = st.h[:, idx[found]]
-            held[pos[found]] = True
+            at, src = pos[found], idx[found]
+            held[at] = True
+        for p in range(n_p):  # one pace at a time: a (P, N) temporary of a wide row is large
+            h[p, pos] = np.minimum(self._bg.values[p, piece], cap)
+            m[p, at] = st.m[p, src]
+            h[p, at] = st.h[p, src]
         return StreamState(m, h, st.base, real), held
 
     def _with_background(self, st: StreamState, ptr: Pointers, lo: int, k: int,
@@ -367,17 +373,18 @@ class OnlineFlowMatcher:
                            self._pace_switch if self._paces.size > 1 else None)
         real = st.cols
         ok = real >= 0
-        hb = bg.at(np.where(ok, real, 0))
-        hb[:, ~ok] = BIG
-        take = hb < st.h
-        h = st.h  # the step's own array: where(take, hb, h) in place
-        np.copyto(h, hb, where=take)
-        del hb
-        ptr.add_jump_h(take)
-        self._bg = bg.fold(real[ok], h[:, ok])
+        piece = bg.piece(np.where(ok, real, 0))
+        h = st.h  # the step's own array: where(hb < h, hb, h) in place, one pace at a time
+        for p in range(h.shape[0]):
+            hb = bg.values[p, piece]
+            hb[~ok] = BIG
+            take = hb < h[p]
+            np.copyto(h[p], hb, where=take)
+            ptr.add_jump_h(take, p)
+        self._bg = bg.fold(real, h, ok)
         return StreamState(st.m, h, st.base, real)
 
-    def _prune(self, st: StreamState, entry_ahead: np.ndarray) -> StreamState:
+    def _prune(self, st: StreamState, entry_ahead: np.ndarray) -> tuple[StreamState, np.ndarray | None]:
         """Keep only the columns whose matched nodes can change a later answer (sparse
         only). A column not held starts the next frame from the hidden row, so a matched
         node is worth keeping while its own track is cheaper than joining the route there
@@ -386,14 +393,18 @@ class OnlineFlowMatcher:
         No bound on how far above the cheapest node it is: a track far above it may
         still become the answer (a walk begun before the route rejoins it at its start
         through a track that starts about 5 units above the off-route node beside the
-        far end). Hidden costs live on in the hidden row (``_with_background``)."""
+        far end). Hidden costs live on in the hidden row (``_with_background``). Also
+        returns which positions were kept (None: not pruned)."""
         if st.cols is None:
-            return st
-        worth = st.m < st.h + self._sw + entry_ahead[None, :]
-        if self._cap is not None:
-            worth &= st.m < self._cap
-        keep = (st.cols >= 0) & worth.any(axis=0)
-        return StreamState(st.m[:, keep], st.h[:, keep], st.base, st.cols[keep])
+            return st, None
+        keep = np.zeros(st.cols.size, bool)
+        for m, h in zip(st.m, st.h):  # one pace at a time: a (P, N) temporary is large
+            worth = m < h + self._sw + entry_ahead
+            if self._cap is not None:
+                worth &= m < self._cap
+            keep |= worth
+        keep &= st.cols >= 0
+        return StreamState(st.m[:, keep], st.h[:, keep], st.base, st.cols[keep]), keep
 
     def _unseen_cost(self, near: np.ndarray | None, col_cost: np.ndarray) -> int | None:
         """Sparse only: about the least a matched node of a column not stepped this frame

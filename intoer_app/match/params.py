@@ -154,7 +154,9 @@ class FlowParams:
         off-route precision (0.70 -> 0.83, 0.82 -> 0.90 on the Gardens Point off-route
         file) at a recall cost of at most 0.04 on the aligned sets.
     ``scale``: integer scaling of costs for OR-Tools (costs are rounded to 1/scale).
-        1000: the first design's value, not tuned.
+        1000: the first design's value, not tuned. At most 10^5: the streaming matcher
+        holds costs in 32 bits (``stream.COST``), and 100 distance units (the most any
+        cost setting may be) must stay far below its out-of-reach value.
     ``solver``: ``"ortools"`` (the paper's min-cost flow, OR-Tools SimpleMinCostFlow) or
         ``"dp"`` (default: the same optimum computed as a shortest path over the same DAG,
         valid for ``f == 1``; tests check both against exhaustive enumeration). One unit
@@ -203,7 +205,7 @@ class FlowParams:
                            lo=0, lo_open=True, hi=100)
     min_confidence: float = setting(0.3, 'a match less confident than this is answered "off route"',
                                     lo=0, hi=1)
-    scale: int = setting(1000, "OR-Tools cost scaling (costs rounded to 1/scale)", lo=1, hi=10**9)
+    scale: int = setting(1000, "OR-Tools cost scaling (costs rounded to 1/scale)", lo=1, hi=10**5)
     solver: Literal["ortools", "dp"] = setting("dp", "dp = shortest path (fast), ortools = min-cost flow")
     fill_gaps: bool = setting(True, "cross gaps in the route's timestamps at walking pace")
     pace_switch_cost: float = setting(1.5, "online: cost per unit of pace change", **_COST)
@@ -244,6 +246,8 @@ class FlowParams:
         if any(v > self.k_plus_1 - 1 for v in self.paces):
             raise ConfigError(f"[match] paces must be in [0, k_plus_1 - 1] = [0, {self.k_plus_1 - 1}], "
                               f"got {list(self.paces)}")
+        if len(self.paces) > 16:  # ``stream.Pointers.paces`` keeps a pace in 4 bits
+            raise ConfigError(f"[match] paces: at most 16 paces, got {len(self.paces)}")
         if self.solver == "dp" and self.f != 1:
             raise ConfigError("[match] solver 'dp' needs f == 1")
 

@@ -28,7 +28,7 @@ import numpy as np
 from intoer_app.match.hidden_cost import far_cosine_spread_vectors
 from intoer_app.match.similarity import _EPS
 
-CHUNK = 512  # rows converted to float at a time (16 MB of floats at 8192 dimensions)
+CHUNK = 128  # rows converted to float at a time (4 MB of floats at 8192 dimensions; 128-512 run alike)
 INDEX_DIMS = 128
 PCA_ROWS = 2048
 

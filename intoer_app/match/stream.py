@@ -32,7 +32,12 @@ advance ``e = pace_p * dt / spacing`` route frames, from the frames' own timesta
 at 10 frames/s moves 2.5 columns per frame at pace 1, and dropped frames simply make a
 longer step.
 
-All costs are integers (``scale`` per distance unit) so that ties break one way.
+All costs are integers (``scale`` per distance unit) so that ties break one way, held in
+32 bits (``COST``): at the free start of a one-hour route every (P, N) array is 8 MB
+instead of 16, and the step reads half the memory. ``BIG`` (out of reach) is 2^29, so a
+sum of three capped values still fits; costs are relative to the newest row's cheapest
+node, and a node 2^29 above it (5 x 10^5 distance units at ``scale`` 1000, more than
+10^5 frames of the worst distance) could never be an answer again.
 """
 
 from __future__ import annotations
@@ -41,7 +46,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-BIG = np.iinfo(np.int64).max // 8
+COST = np.int32
+BIG = 2**29
 
 
 def expected_steps(paces: np.ndarray, dt: float, spacing: float) -> np.ndarray:
@@ -51,7 +57,7 @@ def expected_steps(paces: np.ndarray, dt: float, spacing: float) -> np.ndarray:
 
 def step_costs(expected: np.ndarray, penalty: float, still: float, scale: int,
                max_step: int, stand: float = 1.0) -> np.ndarray:
-    """Integer (P, K) motion prior: ``penalty * (|s - e| - min_s |s - e|)`` for advances
+    """``COST`` (P, K) motion prior: ``penalty * (|s - e| - min_s |s - e|)`` for advances
     ``s = 0..K-1``, so walking on at the expected advance is free and a half step lets
     its two neighbours tie. ``still`` (0..1, ``1 - similarity.novelty``): how much this
     frame repeats the last view. A repeated view makes standing still free; walking on
@@ -66,7 +72,7 @@ def step_costs(expected: np.ndarray, penalty: float, still: float, scale: int,
         prior = penalty * s[None, :]
         repeat = stand * prior + (1.0 - stand) * np.minimum(cost, prior)
         cost = (1.0 - still) * cost + still * repeat
-    return np.rint(cost * scale).astype(np.int64)
+    return np.rint(cost * scale).astype(COST)
 
 
 def shift_min(b: np.ndarray, sc: np.ndarray, big: int = BIG) -> tuple[np.ndarray, np.ndarray]:
@@ -115,6 +121,8 @@ def window_min(b: np.ndarray, k: int, big: int = BIG) -> tuple[np.ndarray, np.nd
     return np.minimum(best, big), arg
 
 
+BLOCK = 16384  # columns stepped at a time in a wide row (``advance``)
+
 # bits of ``Pointers.flags``
 M_FROM_M, H_FROM_M, JUMP_M, JUMP_H = 1, 2, 4, 8
 
@@ -131,26 +139,31 @@ class Pointers:
     s_m: np.ndarray  # (P, N) uint8, advance into the matched node
     s_h: np.ndarray  # (P, N) uint8, advance into the hidden node
     flags: np.ndarray  # (P, N) uint8, the bits above
-    pace_m: np.ndarray  # (P, N) uint8: pace whose node this one took over
-    pace_h: np.ndarray
+    paces: np.ndarray  # (P, N) uint8: the pace whose node this one took over, matched
+    # node in the low 4 bits, hidden node in the high 4 (``FlowParams``: at most 16 paces)
     best: tuple[int, int, bool]  # the previous row's cheapest node (pace, column, matched)
     cols: np.ndarray | None = None  # route column of each position, as ``StreamState.cols``
     held: np.ndarray | None = None  # (N,) bool: the position's previous-row node was held
+    # (N,) int32: the row of the (P, N') arrays holding each position (-1: none), after
+    # ``kept``; None = one row per position
+    slot: np.ndarray | None = None
 
-    @staticmethod
-    def pack(m_from_m: np.ndarray, h_from_m: np.ndarray, jump_m: np.ndarray | None,
-             jump_h: np.ndarray | None) -> np.ndarray:
-        """``flags`` from the four (P, N) booleans (None: never)."""
-        flags = m_from_m.astype(np.uint8)
-        flags |= h_from_m.astype(np.uint8) << 1
-        for bit, x in ((JUMP_M, jump_m), (JUMP_H, jump_h)):
-            if x is not None:
-                flags |= x.astype(np.uint8) * np.uint8(bit)
-        return flags
+    def kept(self, keep: np.ndarray) -> "Pointers":
+        """The pointers of the positions ``keep`` only. Once a row is pruned
+        (``online.OnlineFlowMatcher._prune``) a later backtrace enters it only at a
+        held position, so the rest are never read; at the free start of a one-hour
+        route the rows kept for the recent path are the matcher's largest arrays."""
+        slot = np.full(keep.size, -1, np.int32)
+        slot[keep] = np.arange(int(keep.sum()), dtype=np.int32)
+        if self.slot is not None:
+            raise ValueError("Pointers.kept applies once, to a row laid out by position")
+        return Pointers(self.s_m[:, keep], self.s_h[:, keep], self.flags[:, keep], self.paces[:, keep],
+                        self.best, self.cols, self.held, slot)
 
-    def add_jump_h(self, take: np.ndarray) -> None:
-        """Hidden nodes whose cost the off-route row replaced (a jump when followed back)."""
-        self.flags |= take.astype(np.uint8) * np.uint8(JUMP_H)
+    def add_jump_h(self, take: np.ndarray, pace: int) -> None:
+        """Hidden nodes of one pace whose cost the off-route row replaced (a jump when
+        followed back)."""
+        self.flags[pace, take] |= np.uint8(JUMP_H)
 
     def flag(self, bit: int) -> np.ndarray:
         """(P, N) bool of one bit."""
@@ -166,8 +179,8 @@ class Pointers:
 class StreamState:
     """Per-node path costs of the newest row (integer, relative to its cheapest node)."""
 
-    m: np.ndarray  # (P, N) int64
-    h: np.ndarray  # (P, N) int64
+    m: np.ndarray  # (P, N) COST
+    h: np.ndarray  # (P, N) COST
     base: int = 0  # what was taken off to make the costs relative (their absolute level)
     # the route column of each position (-1: a blocker between runs); None = identity,
     # every column held (see ``online.OnlineFlowMatcher``'s candidate columns)
@@ -196,24 +209,69 @@ class StreamState:
 def first_row(d: np.ndarray, c: np.ndarray, n_paces: int, pace_cost: np.ndarray,
               entry: np.ndarray) -> StreamState:
     """The paper's free start: every node of the first row costs its own node."""
-    m = np.broadcast_to(d + entry, (n_paces, d.size)) + pace_cost[:, None]
-    h = np.broadcast_to(c, (n_paces, d.size)) + pace_cost[:, None]
-    return StreamState(np.array(m, np.int64), np.array(h, np.int64))
+    m, h = np.empty((n_paces, d.size), COST), np.empty((n_paces, d.size), COST)
+    np.add(np.asarray(d, COST) + np.asarray(entry, COST), np.asarray(pace_cost, COST)[:, None], out=m)
+    np.add(np.asarray(c, COST), np.asarray(pace_cost, COST)[:, None], out=h)
+    return StreamState(m, h)
 
 
 def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switch: int,
             entry: np.ndarray, pace_cost: np.ndarray, pace_switch: np.ndarray | None,
-            relocalize: int | None) -> tuple[StreamState, Pointers]:
+            relocalize: int | None, block: int = BLOCK) -> tuple[StreamState, Pointers]:
     """One query row (see the module doc). ``d``, ``c``, ``entry``: integer (N,) costs
     of the new row's matching nodes, hidden nodes and of joining the route at each
     column; ``sc`` (P, K) the motion prior; ``pace_cost`` (P,) this frame's price of
     each pace; ``pace_switch`` (P, P) integer cost of a track at one pace continuing at
-    another, None = paces never exchange; ``relocalize`` None = no cap."""
+    another, None = paces never exchange; ``relocalize`` None = no cap.
+
+    A node of the new row depends on the K columns at or behind it only, so a wide row
+    is stepped ``block`` columns at a time, each with the K - 1 columns before it, and
+    written over ``st``'s own arrays (``st`` is consumed): at the free start of a
+    one-hour route every column is stepped (9 x 216k nodes), and the step then holds
+    one row of costs and a block's temporaries instead of two rows and a dozen."""
+    d, c, entry, sc, pace_cost = (np.asarray(x, COST) for x in (d, c, entry, sc, pace_cost))
+    n_p, n = st.m.shape
     k = sc.shape[1]
-    # in place where a value is used once: at the free start every column is stepped
-    # (9 x 216k nodes on a one-hour route) and each (P, N) temporary is 16 MB
-    mm, a_mm = shift_min(st.m, sc)
-    hh, a_hh = window_min(st.h, k)
+    came_from = st.best()
+    if n <= block:
+        m, h, s_m, s_h, flags, paces = _step_columns(st.m, st.h, d, c, sc, switch, entry, pace_cost,
+                                                     pace_switch)
+    else:
+        m, h = st.m, st.h
+        s_m, s_h, flags, paces = (np.empty((n_p, n), np.uint8) for _ in range(4))
+        behind_m = behind_h = np.zeros((n_p, 0), COST)  # the old columns before the block
+        for a in range(0, n, block):
+            b = min(a + block, n)
+            old_m, old_h = np.concatenate([behind_m, m[:, a:b]], 1), np.concatenate([behind_h, h[:, a:b]], 1)
+            a0 = a - behind_m.shape[1]
+            part = _step_columns(old_m, old_h, d[a0:b], c[a0:b], sc, switch, entry[a0:b], pace_cost, pace_switch)
+            keep = max(old_m.shape[1] - (k - 1), 0)
+            behind_m, behind_h = old_m[:, keep:], old_h[:, keep:]
+            for out, x in zip((m, h, s_m, s_h, flags, paces), part):
+                out[:, a:b] = x[:, a - a0:]
+    lo = min(int(m.min()), int(h.min()))
+    m -= lo
+    h -= lo
+    if relocalize is not None:
+        over = np.empty(m.shape, bool)
+        for x, bit in ((m, JUMP_M), (h, JUMP_H)):
+            np.greater(x, relocalize, out=over)
+            flags[over] |= np.uint8(bit)
+            np.minimum(x, relocalize, out=x)
+    return StreamState(m, h, st.base + lo), Pointers(s_m, s_h, flags, paces, came_from)
+
+
+def _step_columns(m0: np.ndarray, h0: np.ndarray, d: np.ndarray, c: np.ndarray, sc: np.ndarray,
+                  switch: int, entry: np.ndarray, pace_cost: np.ndarray,
+                  pace_switch: np.ndarray | None) -> tuple[np.ndarray, ...]:
+    """The recursion over consecutive columns (the first K - 1 see less of the row behind
+    them than the whole row would give): costs before they are made relative, the
+    advances, the ``M_FROM_M`` / ``H_FROM_M`` flags and the paces taken over (packed as
+    ``Pointers.paces``)."""
+    k = sc.shape[1]
+    # in place where a value is used once: each (P, N) temporary of a wide row is large
+    mm, a_mm = shift_min(m0, sc)
+    hh, a_hh = window_min(h0, k)
     hm = hh + switch
     np.minimum(hm, BIG, out=hm)
     hm += entry[None, :]
@@ -225,7 +283,7 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
     del hm, not_from_m
     m += d[None, :]
     np.minimum(m, BIG, out=m)
-    mh, a_mh = window_min(st.m, k)
+    mh, a_mh = window_min(m0, k)
     mh += switch
     np.minimum(mh, BIG, out=mh)
     h_from_m = mh < hh
@@ -243,16 +301,8 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
         h, pace_h = _take_over(h, pace_h, pace_switch)
     m += pace_cost[:, None]
     h += pace_cost[:, None]
-    lo = min(int(m.min()), int(h.min()))
-    m -= lo
-    h -= lo
-    jump_m = jump_h = None
-    if relocalize is not None:
-        jump_m, jump_h = m > relocalize, h > relocalize
-        np.minimum(m, relocalize, out=m)
-        np.minimum(h, relocalize, out=h)
-    flags = Pointers.pack(from_m, h_from_m, jump_m, jump_h)
-    return StreamState(m, h, st.base + lo), Pointers(s_m, s_h, flags, pace_m, pace_h, st.best())
+    flags = from_m.view(np.uint8) | (h_from_m.view(np.uint8) << 1)
+    return m, h, s_m, s_h, flags, pace_m | (pace_h << 4)
 
 
 def _take_over(x: np.ndarray, src: np.ndarray, switch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -261,6 +311,7 @@ def _take_over(x: np.ndarray, src: np.ndarray, switch: np.ndarray) -> tuple[np.n
     (on a tie a node keeps its own pace, then the lowest pace that gives the cost).
     One pass per pace taken from, over every pace at once: (P, N) memory, not (P, P, N)."""
     out, arg = x.copy(), src.copy()
+    switch = np.asarray(switch, x.dtype)
     cand = np.empty_like(out)
     take = np.empty(out.shape, bool)
     for q in range(x.shape[0]):
@@ -279,13 +330,14 @@ def backtrace(ptrs: list[Pointers], end: tuple[int, int, bool]) -> list[tuple[in
     p, j, on = end
     for ptr in reversed(ptrs):
         k = ptr.index_of(j)
-        if k < 0 or ptr.flags[p, k] & (JUMP_M if on else JUMP_H):
+        r = k if ptr.slot is None or k < 0 else int(ptr.slot[k])
+        if r < 0 or ptr.flags[p, r] & (JUMP_M if on else JUMP_H):
             p, j, on = ptr.best
             out.append((p, j, on))
             continue
-        p = int(ptr.pace_m[p, k] if on else ptr.pace_h[p, k])
-        s = int(ptr.s_m[p, k] if on else ptr.s_h[p, k])
-        came_on = bool(ptr.flags[p, k] & (M_FROM_M if on else H_FROM_M))
+        p = int(ptr.paces[p, r] & 15 if on else ptr.paces[p, r] >> 4)
+        s = int(ptr.s_m[p, r] if on else ptr.s_h[p, r])
+        came_on = bool(ptr.flags[p, r] & (M_FROM_M if on else H_FROM_M))
         if ptr.held is not None and not ptr.held[k - s]:
             p, j, on = ptr.best  # came from a column that was not held: a jump
         else:
