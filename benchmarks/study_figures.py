@@ -1,4 +1,4 @@
-"""Figures for docs/accuracy.md: PR curves and similarity matrices (seed 002 Fig. 16-18).
+"""Figures for docs/accuracy_history.md: PR curves and similarity matrices (seed 002 Fig. 16-18).
 
     INTOER_CACHE_DIR=/tmp/evalcache .venv/bin/python benchmarks/study_figures.py
 

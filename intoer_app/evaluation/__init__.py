@@ -11,5 +11,5 @@
   (``$INTOER_CACHE_DIR``);
 - ``plots.py``: PR curve and similarity-matrix PNGs with OpenCV;
 - ``intoer eval`` (``commands/eval.py``) ties them together; ``benchmarks/study_*.py``
-  are the studies written up in ``docs/accuracy.md``.
+  are the studies written up in ``docs/accuracy_history.md``.
 """

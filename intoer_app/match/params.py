@@ -30,11 +30,12 @@ class FlowParams:
 
     Costs are in distance units, ``d = 1 - cos`` of standardized descriptors, in [0, 2]
     (``match/similarity.py``): a matching node costs its ``d``, a hidden node ``c``.
+    "Study (x)" below is a section of ``docs/accuracy_history.md``.
 
     ``c``: cost of entering a hidden (off-route) node, in the same units, or ``"auto"``
         to derive it from the route itself (``match/hidden_cost.py``). "auto" ships because
         a new route has no ground truth to tune a fixed value on (module doc), and no fixed
-        c suited every pair (docs/accuracy.md, study (d)).
+        c suited every pair (docs/accuracy_history.md, study (d)).
     ``k_plus_1``: children per node, i.e. the route may advance 0..k frames per query frame.
         4: the first design's; study (d) found 2-6 equal (mean F1 0.980-0.983), and paces
         up to 2 need at least 3.
@@ -56,7 +57,7 @@ class FlowParams:
         (walking on at the hypothesis' pace stays free too: ``still_stand``).
         Without it a 26-frame featureless Nordland stretch "proved" one look-alike
         summer frame 26 times and held it 11 frames past the rejoining: Nordland F1
-        0.977 -> 0.986 (docs/accuracy.md, study (h)). Walking frames on Gardens Point
+        0.977 -> 0.986 (docs/accuracy_history.md, study (h)). Walking frames on Gardens Point
         stay below 0.8 (median 0.33): nothing there changes. 1 = every frame counts.
     ``still_baseline_s``: online: "repeats its view" compares a frame with the one at
         least this many seconds before (the previous frame when frames have no clock):
@@ -108,7 +109,7 @@ class FlowParams:
         changed).
     ``pace_prior``: offline matcher only: cost added to a whole walk explained at a pace
         other than 1. 0.75: with 0.5 the sliding window's F1 fell to 0.78 / 0.59 (Gardens
-        Point right vs left, night vs left), with 0.75 it was 0.96 / 0.997 (docs/accuracy.md,
+        Point right vs left, night vs left), with 0.75 it was 0.96 / 0.997 (docs/accuracy_history.md,
         study (d)); not measured again for the offline matcher.
     ``pace_cost``: online: cost per walk second of a track at a pace other than the
         recording's (0.025: what the sliding window of 30 frames charged per frame
@@ -136,9 +137,9 @@ class FlowParams:
         0.2 = three frames of clear evidence give 0.95), kept from the first design.
     ``switch_cost``: extra cost on edges between a matching and a hidden node, so that
         leaving or rejoining the route takes a few frames of evidence, not one odd frame.
-        0.3 since the pace hypotheses came in (0.2 before; docs/accuracy.md, matcher
+        0.3 since the pace hypotheses came in (0.2 before; docs/accuracy_history.md, matcher
         versions, no figure for the change); a lower one was worse everywhere with the
-        sliding window (docs/accuracy.md, history). Not tuned further.
+        sliding window (docs/accuracy_history.md, history). Not tuned further.
     ``f``: units of flow (the paper uses 1; 1 gives a single path).
     ``window``: query frames after the first fix during which the entry prior stays
         (``route_entry``). 30: the sliding window's W (study (d): its best mean F1,
@@ -174,13 +175,13 @@ class FlowParams:
         with (64c27c5); 0.3 or 1.0, ``entry_free`` 5 or 20 and ``entry_after`` 5 or 20 gave the same
         20 frames. ``entry_after`` 10 lies between the at most 2 confident "off route"
         answers in a row of walks that start on the route and the 18-69 of the walks that
-        start off it (docs/accuracy.md, study (i)).
+        start off it (docs/accuracy_history.md, study (i)).
     ``fill_gaps``: where the route's timestamps jump (a camera drop-out, refused frames,
         a part cut out), put unrecorded columns into the graph so that a path crosses
         the gap at walking pace instead of in one step (``match/route_axis.py``). Needs
         the route's timestamps (``make_matcher(..., route_times=...)``). On by default: on
         a route with such a hole it moved gp_detour_day's first "off route" from 34 frames
-        to 3 (docs/accuracy.md, "Route time axis").
+        to 3 (docs/accuracy_history.md, "Route time axis").
     """
 
     c: float | Literal["auto"] = setting(
