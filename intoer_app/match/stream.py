@@ -133,8 +133,9 @@ class Pointers:
     the pace the node took over from, and in ``flags`` whether the node came from a
     matched node (``M_FROM_M`` for the matched node, ``H_FROM_M`` for the hidden one)
     and whether the relocalization cap (or the off-route row, for a hidden node)
-    replaced its cost (``JUMP_M``, ``JUMP_H``). Four booleans in one byte: at the free
-    start of a one-hour route a row is 9 x 216k nodes and nine rows are kept."""
+    replaced its cost (``JUMP_M``, ``JUMP_H``). Four booleans in one byte and two paces
+    in another: at the free start of a one-hour route a row is 9 x 216k nodes and nine
+    rows are kept."""
 
     s_m: np.ndarray  # (P, N) uint8, advance into the matched node
     s_h: np.ndarray  # (P, N) uint8, advance into the hidden node
@@ -153,10 +154,10 @@ class Pointers:
         (``online.OnlineFlowMatcher._prune``) a later backtrace enters it only at a
         held position, so the rest are never read; at the free start of a one-hour
         route the rows kept for the recent path are the matcher's largest arrays."""
-        slot = np.full(keep.size, -1, np.int32)
-        slot[keep] = np.arange(int(keep.sum()), dtype=np.int32)
         if self.slot is not None:
             raise ValueError("Pointers.kept applies once, to a row laid out by position")
+        slot = np.full(keep.size, -1, np.int32)
+        slot[keep] = np.arange(int(keep.sum()), dtype=np.int32)
         return Pointers(self.s_m[:, keep], self.s_h[:, keep], self.flags[:, keep], self.paces[:, keep],
                         self.best, self.cols, self.held, slot)
 
