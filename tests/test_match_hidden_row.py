@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from intoer_app.match import FlowParams, make_matcher
-from intoer_app.match.hidden_row import HiddenRow
+from intoer_app.match.hidden_row import HiddenRow, _range_min, sorted_union
 from intoer_app.match.stream import window_min
 
 
@@ -56,6 +56,21 @@ def test_folding_columns_in_keeps_the_cheaper_cost_of_each(seed):
     want[:, cols] = np.minimum(want[:, cols], vals)
     assert np.array_equal(_dense(row.fold(cols, vals)), want)
     assert row.cheapest_column() in range(n) and row.min() == _dense(row).min()
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_range_minima_and_sorted_unions_are_the_plain_ones(seed):
+    """The sparse table of minima gives each window's plain minimum (windows of one
+    piece to many, any start), and the merged union of sorted arrays is np.unique's."""
+    rng = np.random.default_rng(seed)
+    p, s = int(rng.integers(1, 10)), int(rng.integers(1, 300))
+    values = rng.integers(0, 1000, (p, s)).astype(np.int32)
+    lo = rng.integers(0, s, 60)
+    hi = np.minimum(lo + rng.integers(0, 45, 60), s - 1)
+    want = np.stack([values[:, a:b + 1].min(axis=1) for a, b in zip(lo, hi)], axis=1)
+    assert np.array_equal(_range_min(values, lo, hi), want)
+    parts = [np.sort(rng.integers(0, 100, rng.integers(0, 30))) for _ in range(3)]
+    assert np.array_equal(sorted_union(*parts), np.unique(np.concatenate(parts)))
 
 
 def _route_and_walk(rng, n=400, dim=256):

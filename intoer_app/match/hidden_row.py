@@ -62,16 +62,18 @@ class HiddenRow:
         was shifted by), then each pace may take another's cost plus ``switch[from, to]``;
         capped."""
         ends = np.append(self.starts[1:], self.n) + (k - 1)
-        x = np.unique(np.concatenate([self.starts, ends[ends < self.n]]))
+        x = sorted_union(self.starts, ends[ends < self.n])
         lo, hi = self.piece(np.maximum(x - (k - 1), 0)), self.piece(x)
-        v = self.values[:, hi]
-        for t in range(int((hi - lo).max()) if x.size else 0):  # pieces inside the window
-            v = np.minimum(v, self.values[:, np.minimum(lo + t, hi)])
-        v = v + np.asarray(add, COST)[:, None]
+        v = _range_min(self.values, lo, hi)  # the pieces inside each column's window
+        v += np.asarray(add, COST)[:, None]
         if switch is not None and v.shape[0] > 1:
-            v = (v[:, None, :] + np.asarray(switch, COST)[:, :, None]).min(axis=0)
+            switch = np.asarray(switch, COST)
+            out = v[0][None, :] + switch[0][:, None]
+            for q in range(1, v.shape[0]):  # one pass per pace taken from: no (P, P, S) array
+                np.minimum(out, v[q][None, :] + switch[q][:, None], out=out)
+            v = out
         if cap is not None:
-            v = np.minimum(v, cap)
+            np.minimum(v, cap, out=v)
         return _merged(x, v, self.n)
 
     def fold(self, cols: np.ndarray, values: np.ndarray, where: np.ndarray | None = None) -> "HiddenRow":
@@ -87,12 +89,46 @@ class HiddenRow:
         if not lower.any():
             return self
         c, v = cols[lower], values[:, lower]
-        x = np.unique(np.concatenate([self.starts, c, c + 1]))
+        x = sorted_union(self.starts, c, c + 1)
         x = x[x < self.n]
         out = self.at(x)
         j = np.searchsorted(x, c)
         out[:, j] = np.minimum(out[:, j], v)
         return _merged(x, out, self.n)
+
+
+def sorted_union(*parts: np.ndarray) -> np.ndarray:
+    """``np.unique`` of the concatenation of sorted integer arrays: a stable sort merges
+    their runs in linear time, where ``np.unique`` hashes (a third of the off-route row's
+    time on a one-hour route)."""
+    c = np.concatenate(parts)
+    c.sort(kind="stable")
+    keep = np.empty(c.size, bool)
+    keep[:1] = True
+    np.not_equal(c[1:], c[:-1], out=keep[1:])
+    return c[keep]
+
+
+def _range_min(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(P, X) min of ``values[:, lo[i]..hi[i]]`` (inclusive, lo <= hi): a sparse table of
+    minima over 1, 2, 4, ... pieces, so a window over w pieces takes two looks at the
+    table instead of w passes."""
+    width = hi - lo + 1
+    top = int(width.max()).bit_length() - 1 if width.size else 0
+    levels = [values]
+    for j in range(1, top + 1):
+        prev, h = levels[-1], 1 << (j - 1)
+        nxt = prev.copy()
+        np.minimum(nxt[:, :-h], prev[:, h:], out=nxt[:, :-h])
+        levels.append(nxt)
+    j = np.zeros(width.size, np.int64) if not width.size else (np.log2(width).astype(np.int64))
+    # log2 of an exact power of two in floats is exact; guard the rest against rounding
+    j = np.where((1 << (j + 1)) <= width, j + 1, j)
+    j = np.where((1 << j) > width, j - 1, j)
+    table = np.stack(levels)  # (J, P, S)
+    a = table[j, :, lo]
+    b = table[j, :, hi - (1 << j) + 1]
+    return np.minimum(a, b).T.copy()
 
 
 def _merged(x: np.ndarray, v: np.ndarray, n: int) -> HiddenRow:

@@ -43,7 +43,7 @@ import numpy as np
 
 from intoer_app.match.base import check_query, check_route_rows
 from intoer_app.match.hidden_cost import hidden_cost_from_spread
-from intoer_app.match.hidden_row import HiddenRow
+from intoer_app.match.hidden_row import HiddenRow, sorted_union
 from intoer_app.match.route_vectors import CodeMap, RouteIndex, RouteVectors
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
@@ -288,7 +288,7 @@ class OnlineFlowMatcher:
         frames = None
         if real is not None:
             stepped = real[real >= 0]
-            cols_needed = np.unique(np.concatenate([self._sub.lo[stepped], self._sub.hi[stepped]]))
+            cols_needed = sorted_union(self._sub.lo[stepped], self._sub.hi[stepped])
             frames = self.axis.frame_of[cols_needed]
             frames = frames[frames >= 0]
         sim = self.route.cos(z, frames)

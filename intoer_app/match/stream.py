@@ -42,7 +42,7 @@ node, and a node 2^29 above it (5 x 10^5 distance units at ``scale`` 1000, more 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -122,6 +122,7 @@ def window_min(b: np.ndarray, k: int, big: int = BIG) -> tuple[np.ndarray, np.nd
 
 
 BLOCK = 16384  # columns stepped at a time in a wide row (``advance``)
+CACHE_LOOKUP_BELOW = 65536  # a pointer row at most this wide keeps its held columns for lookups
 
 # bits of ``Pointers.flags``
 M_FROM_M, H_FROM_M, JUMP_M, JUMP_H = 1, 2, 4, 8
@@ -148,6 +149,7 @@ class Pointers:
     # (N,) int32: the row of the (P, N') arrays holding each position (-1: none), after
     # ``kept``; None = one row per position
     slot: np.ndarray | None = None
+    _held_cols: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
 
     def kept(self, keep: np.ndarray) -> "Pointers":
         """The pointers of the positions ``keep`` only. Once a row is pruned
@@ -173,7 +175,14 @@ class Pointers:
     def index_of(self, column: int) -> int:
         if self.cols is None:
             return int(column)
-        return _find(self.cols, column)
+        if self.cols.size > CACHE_LOOKUP_BELOW:  # the free start's rows: no copy kept
+            return _find(self.cols, column)
+        if self._held_cols is None:  # a row is looked up by the next nine backtraces
+            pos = np.flatnonzero(self.cols >= 0)
+            self._held_cols = (pos, self.cols[pos])
+        pos, cols = self._held_cols
+        k = int(np.searchsorted(cols, column))
+        return int(pos[k]) if k < cols.size and cols[k] == column else -1
 
 
 @dataclass
