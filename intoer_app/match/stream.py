@@ -255,8 +255,8 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
             old_m, old_h = np.concatenate([behind_m, m[:, a:b]], 1), np.concatenate([behind_h, h[:, a:b]], 1)
             a0 = a - behind_m.shape[1]
             part = _step_columns(old_m, old_h, d[a0:b], c[a0:b], sc, switch, entry[a0:b], pace_cost, pace_switch)
-            keep = max(old_m.shape[1] - (k - 1), 0)
-            behind_m, behind_h = old_m[:, keep:], old_h[:, keep:]
+            tail = max(old_m.shape[1] - (k - 1), 0)
+            behind_m, behind_h = old_m[:, tail:], old_h[:, tail:]
             for out, x in zip((m, h, s_m, s_h, flags, paces), part):
                 out[:, a:b] = x[:, a - a0:]
     lo = min(int(m.min()), int(h.min()))
