@@ -47,7 +47,8 @@ def add_camera_flags(p: argparse.ArgumentParser, required: bool = True) -> None:
 def add_match_flags(p: argparse.ArgumentParser) -> None:
     """Matcher choice and parameters, and the cue policy's verbosity."""
     p.add_argument("--matcher", choices=["online", "single"], default="online",
-                   help="online = sliding-window network flow (default); single = nearest-neighbour baseline")
+                   help="online = the paper's network flow solved as a stream, one step a frame (default); "
+                        "single = nearest-neighbour baseline")
     p.add_argument("--c", dest="c", default=None, metavar="C", help=setting_help("match", "c"))
     p.add_argument("--k-plus-1", dest="k_plus_1", default=None, metavar="K",
                    help=setting_help("match", "k_plus_1"))
