@@ -71,7 +71,7 @@ def _faiss(rv: RouteVectors, kind: str):
     build = time.perf_counter() - t0
 
     def search(zq: np.ndarray) -> np.ndarray:
-        _, ids = index.search((zq @ rv._proj)[None].astype(np.float32), TOP_INDEX)
+        _, ids = index.search(rv.project(zq)[None].astype(np.float32), TOP_INDEX)
         return ids[0][ids[0] >= 0]
     return search, build, int(faiss.serialize_index(index).nbytes)
 
@@ -92,26 +92,27 @@ def _hnswlib(rv: RouteVectors):
         nbytes = (Path(tmp) / "index.bin").stat().st_size
 
     def search(zq: np.ndarray) -> np.ndarray:
-        ids, _ = index.knn_query((zq @ rv._proj)[None].astype(np.float32), k=min(TOP_INDEX, len(x)))
+        ids, _ = index.knn_query(rv.project(zq)[None].astype(np.float32), k=min(TOP_INDEX, len(x)))
         return ids[0].astype(np.int64)
     return search, build, nbytes
 
 
-CANDIDATES = {"pca-exact": _pca_exact, "faiss-hnsw": lambda rv: _faiss(rv, "hnsw"),
-              "faiss-ivf": lambda rv: _faiss(rv, "ivf"), "hnswlib": _hnswlib}
+# name -> (index builder, module it needs, what pip installs it from; None: no library)
+CANDIDATES = {"pca-exact": (_pca_exact, None, None),
+              "faiss-hnsw": (lambda rv: _faiss(rv, "hnsw"), "faiss", "faiss-cpu"),
+              "faiss-ivf": (lambda rv: _faiss(rv, "ivf"), "faiss", "faiss-cpu"),
+              "hnswlib": (_hnswlib, "hnswlib", "hnswlib")}
 
 
 def available() -> dict:
-    """The candidates whose library imports, and a line for each that does not."""
+    """The candidates whose library imports; a line on stderr for each that does not."""
     out = {}
-    for name, make in CANDIDATES.items():
-        lib = {"faiss-hnsw": "faiss", "faiss-ivf": "faiss", "hnswlib": "hnswlib"}.get(name)
-        if lib is not None:
+    for name, (make, module, package) in CANDIDATES.items():
+        if module is not None:
             try:
-                __import__(lib)
+                __import__(module)
             except ImportError:
-                print(f"{name}: skipped, {lib} is not installed (pip install {'faiss-cpu' if lib == 'faiss' else lib})",
-                      file=sys.stderr)
+                print(f"{name}: skipped, {module} is not installed (pip install {package})", file=sys.stderr)
                 continue
         out[name] = make
     return out

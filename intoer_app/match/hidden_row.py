@@ -113,18 +113,13 @@ def _range_min(values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray
     """(P, X) min of ``values[:, lo[i]..hi[i]]`` (inclusive, lo <= hi): a sparse table of
     minima over 1, 2, 4, ... pieces, so a window over w pieces takes two looks at the
     table instead of w passes."""
-    width = hi - lo + 1
-    top = int(width.max()).bit_length() - 1 if width.size else 0
+    j = np.frexp(hi - lo + 1)[1].astype(np.int64) - 1  # floor(log2(width)), exact for integers
     levels = [values]
-    for j in range(1, top + 1):
-        prev, h = levels[-1], 1 << (j - 1)
+    for e in range(1, int(j.max(initial=0)) + 1):
+        prev, h = levels[-1], 1 << (e - 1)
         nxt = prev.copy()
         np.minimum(nxt[:, :-h], prev[:, h:], out=nxt[:, :-h])
         levels.append(nxt)
-    j = np.zeros(width.size, np.int64) if not width.size else (np.log2(width).astype(np.int64))
-    # log2 of an exact power of two in floats is exact; guard the rest against rounding
-    j = np.where((1 << (j + 1)) <= width, j + 1, j)
-    j = np.where((1 << j) > width, j - 1, j)
     table = np.stack(levels)  # (J, P, S)
     a = table[j, :, lo]
     b = table[j, :, hi - (1 << j) + 1]

@@ -373,11 +373,11 @@ class OnlineFlowMatcher:
                            self._pace_switch if self._paces.size > 1 else None)
         real = st.cols
         ok = real >= 0
-        piece = bg.piece(np.where(ok, real, 0))
+        piece, blocker = bg.piece(np.where(ok, real, 0)), ~ok
         h = st.h  # the step's own array: where(hb < h, hb, h) in place, one pace at a time
         for p in range(h.shape[0]):
             hb = bg.values[p, piece]
-            hb[~ok] = BIG
+            hb[blocker] = BIG
             take = hb < h[p]
             np.copyto(h[p], hb, where=take)
             ptr.add_jump_h(take, p)

@@ -170,8 +170,12 @@ class RouteVectors:
         x /= self.norm[frames, None]
         return x
 
+    def project(self, zq: np.ndarray) -> np.ndarray:
+        """``zq`` on the route's principal axes, as the index rows are."""
+        return zq @ self._proj
+
     def nearest(self, zq: np.ndarray, k: int) -> np.ndarray:
         """The ``k`` route frames the index finds most alike to ``zq`` (unordered)."""
-        sims = self.index @ (zq @ self._proj)
+        sims = self.index @ self.project(zq)
         k = min(k, len(sims))
         return np.argpartition(-sims, k - 1)[:k]

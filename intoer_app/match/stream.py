@@ -79,8 +79,7 @@ def shift_min(b: np.ndarray, sc: np.ndarray, big: int = BIG) -> tuple[np.ndarray
     """min over s of ``b[:, j - s] + sc[:, s]`` (j - s >= 0), each sum capped at ``big``
     (out of reach), and the s that gives it (smallest s on ties), for b (P, N) and sc
     (P, K). Also the step of the whole-window DP (``flow.solve_dp_paces``). In place, two
-    scratch arrays and none per shift: at the free start of a one-hour route each (P, N)
-    array is 16 MB."""
+    scratch arrays and none per shift: a wide row's (P, N) arrays are large."""
     p, n = b.shape
     best = np.minimum(b + sc[:, :1], big)
     arg = np.zeros((p, n), np.uint8)
@@ -176,13 +175,10 @@ class Pointers:
         if self.cols is None:
             return int(column)
         if self.cols.size > CACHE_LOOKUP_BELOW:  # the free start's rows: no copy kept
-            return _find(self.cols, column)
+            return _position_of(_held_positions(self.cols), column)
         if self._held_cols is None:  # a row is looked up by the next nine backtraces
-            pos = np.flatnonzero(self.cols >= 0)
-            self._held_cols = (pos, self.cols[pos])
-        pos, cols = self._held_cols
-        k = int(np.searchsorted(cols, column))
-        return int(pos[k]) if k < cols.size and cols[k] == column else -1
+            self._held_cols = _held_positions(self.cols)
+        return _position_of(self._held_cols, column)
 
 
 @dataclass
@@ -213,7 +209,7 @@ class StreamState:
         """Position of a route column in this state (-1: not held)."""
         if self.cols is None:
             return int(column) if 0 <= column < self.m.shape[1] else -1
-        return _find(self.cols, column)
+        return _position_of(_held_positions(self.cols), column)
 
 
 def first_row(d: np.ndarray, c: np.ndarray, n_paces: int, pace_cost: np.ndarray,
@@ -356,9 +352,15 @@ def backtrace(ptrs: list[Pointers], end: tuple[int, int, bool]) -> list[tuple[in
     return out[::-1]
 
 
-def _find(sorted_cols: np.ndarray, column: int) -> int:
-    """Position of ``column`` in an array whose non-negative entries are sorted."""
-    real = sorted_cols >= 0
-    pos = np.flatnonzero(real)
-    k = int(np.searchsorted(sorted_cols[pos], column))
-    return int(pos[k]) if k < pos.size and sorted_cols[pos[k]] == column else -1
+def _held_positions(cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The positions of a layout's route columns (its non-negative entries, which are
+    sorted) and those columns."""
+    pos = np.flatnonzero(cols >= 0)
+    return pos, cols[pos]
+
+
+def _position_of(held: tuple[np.ndarray, np.ndarray], column: int) -> int:
+    """Position of ``column`` in a layout, from ``_held_positions`` (-1: not held)."""
+    pos, cols = held
+    k = int(np.searchsorted(cols, column))
+    return int(pos[k]) if k < cols.size and cols[k] == column else -1
