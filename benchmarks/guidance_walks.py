@@ -571,13 +571,17 @@ def heard_table(results: list[WalkResult]) -> str:
 
 
 def matcher_id() -> str:
-    """Which matcher produced the numbers: FlowParams defaults + a hash of match/*.py."""
+    """Which matcher produced the numbers: FlowParams defaults, a hash of match/*.py and
+    *.c, and whether the compiled step ran (its answers are the numpy step's)."""
+    from intoer_app.match import kernel
     from intoer_app.match.params import FlowParams
 
     h = hashlib.sha256()
-    for f in sorted((REPO / "intoer_app" / "match").glob("*.py")):
+    match = REPO / "intoer_app" / "match"
+    for f in sorted([*match.glob("*.py"), *match.glob("*.c")]):
         h.update(f.read_bytes())
-    return f"`{FlowParams()!r}`, sources of `intoer_app/match/` sha256 {h.hexdigest()[:12]}"
+    step = "compiled" if kernel.available() else "numpy"
+    return f"`{FlowParams()!r}`, sources of `intoer_app/match/` sha256 {h.hexdigest()[:12]}, {step} step"
 
 
 def matcher_table(results: list[WalkResult]) -> str:

@@ -50,8 +50,10 @@ apt-get update
 # BLAS: libopenblas0 on bookworm; older images ship libatlas3-base instead.
 BLAS=libopenblas0
 apt-cache show libopenblas0 >/dev/null 2>&1 || BLAS=libatlas3-base
+# gcc + libc6-dev: pip builds the matcher's compiled step on the board itself
+# (intoer_app/match/_kernel.c; without them the numpy step runs, slower).
 apt-get install -y --no-install-recommends \
-    python3 python3-venv python3-pip python3-dev \
+    python3 python3-venv python3-pip python3-dev gcc libc6-dev \
     espeak-ng libespeak-ng1 alsa-utils \
     "$BLAS" libusb-1.0-0 udev \
     libgl1 libglib2.0-0

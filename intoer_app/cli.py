@@ -6,13 +6,23 @@ module only parses, dispatches, and turns ``IntoerError`` into one line and exit
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import logging
-import sys
+import os
 
-from intoer_app import __version__
-from intoer_app.errors import IntoerError
+# One BLAS thread pool per core budget: the matcher's matrix-vector products are small,
+# and OpenBLAS's own threads (one per core by default) spin beside onnxruntime's and the
+# camera's. With two BLAS threads the replay loop ran 51 frames/s on the numpy step, with
+# one 90 (`intoer bench`, 2 cores); issue 13 saw `intoer navigate` 1.6x faster. Set before
+# numpy loads; an explicit setting in the environment wins.
+for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402  (after the BLAS setting, which must precede numpy)
+import importlib  # noqa: E402
+import logging  # noqa: E402
+import sys  # noqa: E402
+
+from intoer_app import __version__  # noqa: E402
+from intoer_app.errors import IntoerError  # noqa: E402
 
 COMMAND_MODULES = ["record", "navigate", "route", "model", "demo", "eval", "replay", "devices", "config", "bench"]
 

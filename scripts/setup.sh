@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # One-time set-up of a development / CI checkout on Debian or Raspberry Pi OS:
-# system packages (espeak-ng for speech, python3-venv), a virtual environment in .venv,
+# system packages (espeak-ng for speech, python3-venv, a C compiler for the matcher's
+# compiled step), a virtual environment in .venv,
 # and the project installed into it. Safe to run again; it only adds what is missing.
 #   INTOER_EXTRAS=test,build  pip extras to install (default: test)
 set -euo pipefail
@@ -12,6 +13,7 @@ if [ "$(id -u)" -ne 0 ] && command -v sudo >/dev/null 2>&1; then SUDO="sudo"; fi
 need_apt=()
 command -v espeak-ng >/dev/null 2>&1 || need_apt+=(espeak-ng)
 python3 -c 'import ensurepip, venv' >/dev/null 2>&1 || need_apt+=(python3-venv)
+command -v cc >/dev/null 2>&1 || need_apt+=(gcc libc6-dev)
 if [ ${#need_apt[@]} -gt 0 ]; then
     if command -v apt-get >/dev/null 2>&1; then
         echo "setup: installing system packages: ${need_apt[*]}"
@@ -32,7 +34,10 @@ PY
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip >/dev/null 2>&1 || true
 extras="${INTOER_EXTRAS:-test}"
-.venv/bin/python -m pip install -q -e ".[${extras}]" 2>&1 | grep -v -E "^WARNING: Location|^$" || true
+.venv/bin/python -m pip install -q -e ".[${extras}]" 2>&1 \
+    | grep -v -E "^WARNING: Location|^[[:space:]]*$|BuildBackendWarning|^ *!!$|^ *\*+$|same$|name as your package|with strategy, WheelFile" \
+    || true
 .venv/bin/python -c "import intoer_app, onnxruntime, ortools, cv2" \
     || { echo "setup: the installation is incomplete" >&2; exit 1; }
-echo "setup: ready (.venv, extras: ${extras})"
+kernel=$(.venv/bin/python -c "from intoer_app.match import kernel; print('compiled' if kernel.available() else 'numpy (no C compiler at install)')")
+echo "setup: ready (.venv, extras: ${extras}, matcher step: ${kernel})"

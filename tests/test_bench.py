@@ -18,7 +18,7 @@ from intoer_app.route.store import load_route
 
 REQUIRED = ("embed_ms_p50", "embed_ms_p95", "embed_ms_p50_threads2", "embed_gmacs", "embed_gmacs_per_s",
             "route_bytes_per_frame", "loop_fps", "cpu_model", "cores", "blas_threads", "python_version",
-            "numpy_version", "onnxruntime_version", "ortools_version", "opencv_version", "route_source",
+            "numpy_version", "onnxruntime_version", "ortools_version", "opencv_version", "match_step", "route_source",
             "match_ms_p50_gp200")
 PER_LENGTH = ("match_ms_p50", "match_ms_p95", "peak_rss_mb", "route_load_s")
 
@@ -98,3 +98,24 @@ def test_run_bench_reports_every_key(tmp_path, embedder):
     assert all(not isinstance(v, (dict, list)) for v in flat.values())
     table = format_table(res, ["300"])
     assert "random codes" in table and "gp200" in table and "300" in table
+
+
+def test_the_command_line_runs_one_blas_thread():
+    """Every `intoer` process pins BLAS to one thread before numpy loads (its threads
+    would spin beside onnxruntime's); an explicit setting in the environment wins."""
+    import os
+    import subprocess
+    import sys
+
+    probe = ("import intoer_app.cli, numpy; from intoer_app.evaluation.bench import blas_threads; "
+             "print(blas_threads())")
+    env = {k: v for k, v in os.environ.items() if k not in B.THREAD_ENV}
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)
+    found = out.stdout.strip()
+    if found == "None":
+        pytest.skip("no OpenBLAS / MKL found in this numpy")
+    assert found == "1"
+    if (os.cpu_count() or 1) > 1:
+        env["OPENBLAS_NUM_THREADS"] = "2"
+        out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)
+        assert out.stdout.strip() == "2"

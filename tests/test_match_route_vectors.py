@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from intoer_app.match import FlowParams, make_matcher
+from intoer_app.match import FlowParams, kernel, make_matcher
 from intoer_app.match.hidden_cost import far_cosine_spread, far_cosine_spread_vectors
 from intoer_app.match.route_vectors import CodeMap, RouteIndex, RouteVectors
 from intoer_app.match.similarity import standardize
@@ -31,7 +31,12 @@ def _codes(n: int, dim: int, seed: int = 0) -> np.ndarray:
     return np.clip(walk, 0, 255).astype(np.uint8)
 
 
-def test_cosines_from_codes_equal_the_decoded_float_route(embedder):
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy"])
+def test_cosines_from_codes_equal_the_decoded_float_route(embedder, compiled, monkeypatch):
+    if compiled and not kernel.available():
+        pytest.skip("the compiled dot product was not built")
+    if not compiled:
+        monkeypatch.setattr(kernel, "available", lambda: False)
     codes = _codes(60, embedder.dim)
     desc = embedder.decode(codes)
     mean, std = route_statistics(desc)

@@ -1,5 +1,6 @@
 """The streaming matcher (match/stream.py) against the paper's min-cost flow in OR-Tools,
-and its motion model in time rather than frames."""
+and its motion model in time rather than frames. Every test runs with the compiled step
+(``match/kernel.py``) and with the numpy one, which a board without a C compiler runs."""
 
 from __future__ import annotations
 
@@ -8,13 +9,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from intoer_app.match import FlowParams
+from intoer_app.match import FlowParams, kernel
 from intoer_app.match.flow import integer_costs, motion_step_cost, solve_ortools
 from intoer_app.match.online import OnlineFlowMatcher
 from intoer_app.errors import ConfigError
 from intoer_app.match.stream import COST, JUMP_M, StreamState, advance, backtrace, expected_steps, first_row, step_costs
 
 SCALE = 1000
+
+
+@pytest.fixture(params=["compiled", "numpy"], autouse=True)
+def step_kind(request, monkeypatch):
+    """Both implementations of the step: the compiled one (skipped where the install
+    could not build it) and numpy's (the compiled one turned off)."""
+    if request.param == "compiled" and not kernel.available():
+        pytest.skip("the compiled step was not built")
+    if request.param == "numpy":
+        monkeypatch.setattr(kernel, "available", lambda: False)
+    return request.param
 
 
 def _stream(cost: np.ndarray, c: float, steps: np.ndarray, switch: float, block: int | None = None):

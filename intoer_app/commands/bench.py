@@ -207,7 +207,7 @@ def format_table(res: dict, labels: list[str]) -> str:
              f"  {_f(res['embed_gmacs'], '.3f')} GMAC/frame ({res['embed_gmacs_source']}), "
              f"{_f(res['embed_gmacs_per_s'], '.1f')} GMAC/s",
              f"match: {res['route_source']}; queries: {res['query_frames']} frames; "
-             f"{res['match_threads']} thread (BLAS {res['blas_threads']})",
+             f"{res['match_threads']} thread (BLAS {res['blas_threads']}), {res['match_step']} step",
              f"  {'route':<6} {'frames':>7} {'pushes':>6} {'p50 ms':>9} {'p95 ms':>9} {'peak RSS':>9} "
              f"{'load s':>7} {'start s':>7}  note"]
     for label in ["gp200", *labels]:

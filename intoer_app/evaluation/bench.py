@@ -29,6 +29,8 @@ from typing import Iterator, Sequence
 
 import numpy as np
 
+from intoer_app.match import kernel
+
 FPS = 10.0  # the live camera's default frame rate: route and query timestamps
 THREAD_ENV = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
               "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
@@ -96,6 +98,8 @@ def system_info() -> dict:
         "python_version": platform.python_version(), "numpy_version": np.__version__,
         "onnxruntime_version": _version("onnxruntime"), "ortools_version": _version("ortools"),
         "opencv_version": _version("cv2"),
+        # the matcher's inner loops: compiled at install (match/kernel.py) or numpy's
+        "match_step": "compiled" if kernel.available() else "numpy",
     }
 
 

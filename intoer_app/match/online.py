@@ -241,8 +241,8 @@ class OnlineFlowMatcher:
         k_min = (p.k_plus_1 - 1) * u + 1
         sc = step_costs(e, p.step_penalty / u, 1.0 - novelty_, p.scale, max_step=max(k_min, MAX_STEP * u),
                         stand=p.still_stand)
-        if sc.shape[1] < k_min:
-            sc = np.pad(sc, ((0, 0), (0, k_min - sc.shape[1])), mode="edge")
+        if sc.shape[1] < k_min:  # the last step's cost repeated (np.pad "edge", without its overhead)
+            sc = np.concatenate([sc, np.repeat(sc[:, -1:], k_min - sc.shape[1], axis=1)], axis=1)
         return sc
 
     def _candidates(self, zq: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from intoer_app.match import kernel
 from intoer_app.match.hidden_cost import far_cosine_spread_vectors
 from intoer_app.match.similarity import _EPS
 
@@ -151,6 +152,10 @@ class RouteVectors:
         w = (self.b * zq).astype(np.float32)
         base = float(self.a @ zq)
         at = None if frames is None else np.asarray(frames)
+        if self.rows.dtype == np.uint8 and kernel.available():
+            out = kernel.dot_u8(self.rows, at, w)
+            out += base
+            return out / (self.norm if at is None else self.norm[at])
         out = np.empty(len(self) if at is None else at.size, np.float32)
         for i in range(0, out.size, CHUNK):  # a chunk of rows as floats at a time, never the route
             rows = self.rows[i:i + CHUNK] if at is None else self.rows[at[i:i + CHUNK]]

@@ -46,6 +46,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from intoer_app.match import kernel
+
 COST = np.int32
 BIG = 2**29
 
@@ -239,7 +241,10 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
     n_p, n = st.m.shape
     k = sc.shape[1]
     came_from = st.best()
-    if n <= block:
+    if kernel.available():  # in place, one pass, no temporaries: no blocks needed
+        m, h, s_m, s_h, flags, paces = kernel.step_columns(st.m, st.h, d, c, sc, switch, entry, pace_cost,
+                                                           pace_switch)
+    elif n <= block:
         m, h, s_m, s_h, flags, paces = _step_columns(st.m, st.h, d, c, sc, switch, entry, pace_cost,
                                                      pace_switch)
     else:
