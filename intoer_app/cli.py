@@ -6,23 +6,17 @@ module only parses, dispatches, and turns ``IntoerError`` into one line and exit
 
 from __future__ import annotations
 
-import os
+import argparse
+import importlib
+import logging
+import sys
 
-# One BLAS thread pool per core budget: the matcher's matrix-vector products are small,
-# and OpenBLAS's own threads (one per core by default) spin beside onnxruntime's and the
-# camera's. With two BLAS threads the replay loop ran 51 frames/s on the numpy step, with
-# one 90 (`intoer bench`, 2 cores); issue 13 saw `intoer navigate` 1.6x faster. Set before
-# numpy loads; an explicit setting in the environment wins.
-for _var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
+from intoer_app import __version__
+from intoer_app.errors import IntoerError
+from intoer_app.runtime import fix_mmap_threshold, pin_blas_threads
 
-import argparse  # noqa: E402  (after the BLAS setting, which must precede numpy)
-import importlib  # noqa: E402
-import logging  # noqa: E402
-import sys  # noqa: E402
-
-from intoer_app import __version__  # noqa: E402
-from intoer_app.errors import IntoerError  # noqa: E402
+# before any command module loads numpy (none of the imports above does; runtime.py says why)
+pin_blas_threads()
 
 COMMAND_MODULES = ["record", "navigate", "route", "model", "demo", "eval", "replay", "devices", "config", "bench"]
 
@@ -53,6 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    fix_mmap_threshold()
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,

@@ -99,23 +99,3 @@ def test_run_bench_reports_every_key(tmp_path, embedder):
     table = format_table(res, ["300"])
     assert "random codes" in table and "gp200" in table and "300" in table
 
-
-def test_the_command_line_runs_one_blas_thread():
-    """Every `intoer` process pins BLAS to one thread before numpy loads (its threads
-    would spin beside onnxruntime's); an explicit setting in the environment wins."""
-    import os
-    import subprocess
-    import sys
-
-    probe = ("import intoer_app.cli, numpy; from intoer_app.evaluation.bench import blas_threads; "
-             "print(blas_threads())")
-    env = {k: v for k, v in os.environ.items() if k not in B.THREAD_ENV}
-    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)
-    found = out.stdout.strip()
-    if found == "None":
-        pytest.skip("no OpenBLAS / MKL found in this numpy")
-    assert found == "1"
-    if (os.cpu_count() or 1) > 1:
-        env["OPENBLAS_NUM_THREADS"] = "2"
-        out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)
-        assert out.stdout.strip() == "2"

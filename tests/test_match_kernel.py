@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from intoer_app.match import kernel, stream
+from intoer_app.match.hidden_row import HiddenRow
 
 needs_kernel = pytest.mark.skipif(not kernel.available(), reason="the compiled step was not built "
                                   "(no C compiler at install, or INTOER_KERNEL=numpy)")
@@ -71,3 +72,82 @@ def test_compiled_dot_product_of_codes_equals_numpy_and_checks_its_rows():
         kernel.dot_u8(rows, np.array([50]), w)
     with pytest.raises(ValueError, match="shapes"):
         kernel.dot_u8(rows, None, w[:-1])
+
+
+def _random_row(rng, n_p, n, hi):
+    """A hidden row of a few random pieces (some neighbours equal, as after a fold)."""
+    s = int(rng.integers(1, min(n, 40) + 1))
+    starts = np.concatenate([[0], np.sort(rng.choice(np.arange(1, n), s - 1, replace=False))]) if s > 1 \
+        else np.zeros(1, np.int64)
+    values = rng.integers(0, hi, (n_p, starts.size)).astype(np.int32)
+    return HiddenRow(starts.astype(np.int64), values, n)
+
+
+def _same_row(a: HiddenRow, b: HiddenRow) -> None:
+    np.testing.assert_array_equal(a.starts, b.starts)
+    np.testing.assert_array_equal(a.values, b.values)
+    assert a.starts.dtype == b.starts.dtype and a.values.dtype == b.values.dtype and a.n == b.n
+
+
+@needs_kernel
+@pytest.mark.parametrize("n_p,n,hi", [(1, 5, 3), (2, 60, 5), (9, 300, 40), (9, 2000, 5000)])
+def test_compiled_off_route_row_equals_numpy(n_p, n, hi, monkeypatch):
+    rng = np.random.default_rng(n_p + n + hi)
+    for trial in range(25):
+        row = _random_row(rng, n_p, n, hi)
+        k = int(rng.integers(1, 25))
+        add = rng.integers(-hi, hi, n_p).astype(np.int32)
+        cap = None if trial % 2 else int(rng.integers(0, hi))
+        switch = None if trial % 3 == 0 else rng.integers(0, hi, (n_p, n_p)).astype(np.int32)
+        if switch is not None:
+            np.fill_diagonal(switch, 0)
+        cols = np.sort(rng.choice(n, int(rng.integers(1, min(n, 50) + 1)), replace=False)).astype(np.int64)
+        cols[rng.random(cols.size) < 0.2] = -1  # a layout's blockers
+        vals = rng.integers(0, hi, (n_p, cols.size)).astype(np.int32)
+        h = rng.integers(0, 2 * hi, (n_p, cols.size)).astype(np.int32)
+        h[:, cols < 0] = stream.BIG + int(rng.integers(0, 3))  # a blocker may sit above BIG
+        flags = rng.integers(0, 8, (n_p, cols.size)).astype(np.uint8)
+        where = None if trial % 4 == 1 else rng.random(cols.size) < 0.8
+
+        def run():
+            out = (row.step(k, add, cap, switch), row.fold(cols, vals, where), h.copy(), flags.copy())
+            row.offer(cols, out[2], out[3], stream.JUMP_H)
+            return out
+
+        got = run()
+        with monkeypatch.context() as numpy_only:
+            numpy_only.setattr(kernel, "available", lambda: False)
+            want = run()
+        _same_row(got[0], want[0])
+        _same_row(got[1], want[1])
+        np.testing.assert_array_equal(got[2], want[2])
+        np.testing.assert_array_equal(got[3], want[3])
+    assert row.fold(cols[:0], vals[:, :0], None) is row  # nothing to fold in: the row itself
+
+
+def test_the_sparse_matcher_answers_the_same_with_and_without_the_compiled_parts(monkeypatch):
+    """End to end, every compiled part at once (step, off-route row, gather), on a walk
+    that slows down, leaves the route and comes back: the same answers, confidences and
+    recent paths as the numpy matcher."""
+    if not kernel.available():
+        pytest.skip("the compiled step was not built")
+    from intoer_app.match import FlowParams, make_matcher
+    from test_match_hidden_row import _route_and_walk
+
+    rng = np.random.default_rng(8)
+    route, mean, std = _route_and_walk(rng)
+    away = rng.normal(0, 1, (25, route.shape[1])).astype(np.float32) * route.std(0) + mean
+    query = np.concatenate([route[np.repeat(np.arange(100, 160), 2)], away, route[200:300]])
+    query = (query + rng.normal(0, 0.3, query.shape)).astype(np.float32)
+    params = FlowParams(c=0.9, still_cosine=1.0)
+    times = np.arange(len(route), dtype=float)
+
+    def walk():
+        m = make_matcher("online", route, mean, std, params, route_times=times)
+        assert m._sparse
+        return [(r.route_index, r.confidence, r.recent) for r in (m.push(q, float(t)) for t, q in enumerate(query))]
+
+    compiled = walk()
+    monkeypatch.setattr(kernel, "available", lambda: False)
+    assert walk() == compiled
+    assert sum(r[0] is None for r in compiled) >= 20  # the detour is there to be answered

@@ -410,7 +410,9 @@ def _child(argv: list[str] | None = None) -> int:
     p.add_argument("--model-dir", type=Path, default=None)
     a = p.parse_args(argv)
     from intoer_app.errors import IntoerError
+    from intoer_app.runtime import fix_mmap_threshold
 
+    fix_mmap_threshold()  # as every intoer process does: the product's memory is measured
     try:
         res = measure_route(a.route, np.load(a.queries), a.pushes, a.warmup, a.budget_s, a.model_dir)
         rc = 0

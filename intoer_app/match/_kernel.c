@@ -216,3 +216,214 @@ void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at, int64_t co
         out[i] = total;
     }
 }
+
+/* ---- the off-route row of every column as pieces (match/hidden_row.py) ----
+ * A row is S pieces: piece i covers columns starts[i] .. starts[i + 1] - 1 (the last up
+ * to n) at values[p * stride + i] for pace p. The functions below are HiddenRow.step,
+ * HiddenRow.fold and the merge of OnlineFlowMatcher._with_background, with the same
+ * integer arithmetic (int32 sums wrap as numpy's do) and the same pieces out. */
+
+static inline int32_t wrap_add(int32_t a, int32_t b) { return (int32_t)((uint32_t)a + (uint32_t)b); }
+
+/* equal neighbouring pieces joined (HiddenRow._merged), in place; returns the count */
+static int64_t join_equal(int P, int64_t X, int64_t *x, int32_t *v, int64_t stride)
+{
+    int64_t out = X > 0 ? 1 : 0;
+    for (int64_t i = 1; i < X; i++) {
+        int differs = 0;
+        for (int p = 0; p < P && !differs; p++)
+            differs = v[p * stride + i] != v[p * stride + out - 1];
+        if (!differs)
+            continue;
+        x[out] = x[i];
+        for (int p = 0; p < P; p++)
+            v[p * stride + out] = v[p * stride + i];
+        out++;
+    }
+    return out;
+}
+
+/* HiddenRow.step: every column takes the cheapest of the k columns at or behind it, plus
+ * add[p], then each pace may take another's cost plus sw[from * P + to] (0: none), then
+ * the cap (has_cap). Out: up to 2 S - 1 pieces in xo / vo (stride ostride); returns how
+ * many, -1 on a bad argument, -2 out of memory. */
+int64_t intoer_hidden_step(int P, int64_t S, const int64_t *starts, const int32_t *values,
+                           int64_t n, int64_t k, const int32_t *add, int has_cap, int32_t cap,
+                           const int32_t *sw, int64_t *xo, int32_t *vo, int64_t ostride)
+{
+    if (P < 1 || P > MAX_PACES || S < 1 || k < 1 || ostride < 2 * S - 1)
+        return -1;
+    /* breakpoints: every piece start, and every piece end moved k - 1 on (inside the row) */
+    int64_t X = 0, a = 0, b = 0;
+    while (a < S || b < S - 1) {
+        const int64_t sa = a < S ? starts[a] : INT64_MAX;
+        const int64_t eb = b < S - 1 ? starts[b + 1] + k - 1 : INT64_MAX;
+        int64_t next;
+        if (sa <= eb) { next = sa; a++; if (sa == eb) b++; }
+        else { next = eb; b++; }
+        if (next >= n)
+            continue;
+        if (X == 0 || xo[X - 1] != next)
+            xo[X++] = next;
+    }
+    /* each breakpoint's window of pieces, per pace: the minimum plus add */
+    int32_t *w = sw && P > 1 ? malloc(sizeof(int32_t) * (size_t)P * (size_t)(X > 0 ? X : 1)) : vo;
+    const int64_t ws = w == vo ? ostride : X;
+    if (!w)
+        return -2;
+    int64_t lo = 0, hi = 0;
+    for (int64_t i = 0; i < X; i++) {
+        const int64_t from = xo[i] - (k - 1) > 0 ? xo[i] - (k - 1) : 0;
+        while (lo + 1 < S && starts[lo + 1] <= from) lo++;
+        while (hi + 1 < S && starts[hi + 1] <= xo[i]) hi++;
+        for (int p = 0; p < P; p++) {
+            const int32_t *row = values + (int64_t)p * S;
+            int32_t mn = row[lo];
+            for (int64_t q = lo + 1; q <= hi; q++)
+                mn = row[q] < mn ? row[q] : mn;
+            w[p * ws + i] = wrap_add(mn, add[p]);
+        }
+    }
+    /* the pace take-over, one pass over the breakpoints per pair of paces, then the cap */
+    for (int p = 0; p < P; p++) {
+        int32_t *restrict o = vo + (int64_t)p * ostride;
+        if (w != vo) {
+            const int32_t *restrict w0 = w;
+            const int32_t s0 = sw[0 * P + p];
+            for (int64_t i = 0; i < X; i++)
+                o[i] = wrap_add(w0[i], s0);
+            for (int q = 1; q < P; q++) {
+                const int32_t *restrict wq = w + (int64_t)q * ws;
+                const int32_t sq = sw[q * P + p];
+                for (int64_t i = 0; i < X; i++) {
+                    const int32_t c = wrap_add(wq[i], sq);
+                    o[i] = c < o[i] ? c : o[i];
+                }
+            }
+        }
+        if (has_cap)
+            for (int64_t i = 0; i < X; i++)
+                o[i] = o[i] > cap ? cap : o[i];
+    }
+    if (w != vo)
+        free(w);
+    return join_equal(P, X, xo, vo, ostride);
+}
+
+/* HiddenRow.fold, first half: which of the sorted columns cols (C) have a value in vals
+ * (P x C, stride C) below the row's, at the columns `where` marks (0: all; a column below
+ * 0, a layout's blocker, is skipped); their indices go to lowered, in order, and their
+ * count is returned (0: the row is unchanged). */
+int64_t intoer_hidden_lowered(int P, int64_t S, const int64_t *starts, const int32_t *values,
+                              int64_t C, const int64_t *cols, const int32_t *vals,
+                              const uint8_t *where, int64_t *lowered)
+{
+    int64_t L = 0, pc = 0;
+    for (int64_t i = 0; i < C; i++) {
+        if (cols[i] < 0 || (where && !where[i]))
+            continue;
+        while (pc + 1 < S && starts[pc + 1] <= cols[i]) pc++;
+        int lower = 0;
+        for (int p = 0; p < P && !lower; p++)
+            lower = vals[p * C + i] < values[p * S + pc];
+        if (lower)
+            lowered[L++] = i;
+    }
+    return L;
+}
+
+/* HiddenRow.fold, second half: the row with the L lowered columns' values where they are
+ * cheaper. Out: up to S + 2 L pieces (ostride); returns how many, -1 on a bad argument. */
+int64_t intoer_hidden_fold(int P, int64_t S, const int64_t *starts, const int32_t *values,
+                           int64_t n, int64_t C, const int64_t *cols, const int32_t *vals,
+                           int64_t L, const int64_t *lowered, int64_t *xo, int32_t *vo,
+                           int64_t ostride)
+{
+    if (P < 1 || P > MAX_PACES || S < 1 || L < 1 || ostride < S + 2 * L)
+        return -1;
+    /* breakpoints: the piece starts, each lowered column and the one after it */
+    int64_t X = 0, a = 0, b = 0, e = 0; /* b: lowered column c, e: its c + 1 */
+    while (a < S || b < L || e < L) {
+        const int64_t sa = a < S ? starts[a] : INT64_MAX;
+        const int64_t cb = b < L ? cols[lowered[b]] : INT64_MAX;
+        const int64_t ce = e < L ? cols[lowered[e]] + 1 : INT64_MAX;
+        int64_t next = sa < cb ? sa : cb;
+        next = ce < next ? ce : next;
+        if (sa == next) a++;
+        if (cb == next) b++;
+        if (ce == next) e++;
+        if (next >= n)
+            continue;
+        if (X == 0 || xo[X - 1] != next)
+            xo[X++] = next;
+    }
+    int64_t piece = 0, t = 0;
+    for (int64_t i = 0; i < X; i++) {
+        while (piece + 1 < S && starts[piece + 1] <= xo[i]) piece++;
+        for (int p = 0; p < P; p++)
+            vo[p * ostride + i] = values[p * S + piece];
+        while (t < L && cols[lowered[t]] < xo[i]) t++;
+        if (t < L && cols[lowered[t]] == xo[i])
+            for (int p = 0; p < P; p++) {
+                const int32_t v = vals[p * C + lowered[t]];
+                vo[p * ostride + i] = v < vo[p * ostride + i] ? v : vo[p * ostride + i];
+            }
+    }
+    return join_equal(P, X, xo, vo, ostride);
+}
+
+/* OnlineFlowMatcher._with_background's merge: each stepped column's hidden node (h, P x
+ * L, in place) takes the row's cost where it is lower (a blocker, cols < 0, offers BIG),
+ * and such a node is flagged a jump (flags |= jump). */
+void intoer_hidden_offer(int P, int64_t S, const int64_t *starts, const int32_t *values,
+                         int64_t L, const int64_t *cols, int32_t *h, uint8_t *flags, uint8_t jump)
+{
+    int64_t piece = 0;
+    for (int64_t i = 0; i < L; i++) {
+        const int blocker = cols[i] < 0;
+        if (!blocker)
+            while (piece + 1 < S && starts[piece + 1] <= cols[i]) piece++;
+        for (int p = 0; p < P; p++) {
+            const int32_t hb = blocker ? BIG : values[p * S + piece];
+            if (hb < h[p * L + i]) {
+                h[p * L + i] = hb;
+                flags[p * L + i] |= jump;
+            }
+        }
+    }
+}
+
+/* OnlineFlowMatcher._gather: the previous row's costs (pm, ph: P x H at the sorted columns
+ * have) laid out on this step's columns real (L, -1 = a blocker): a held column keeps its
+ * costs, a matched node not held costs cap, a hidden node not held what the off-route row
+ * (starts, values: P x S) says, capped; a blocker is out of reach (BIG). held[i]: column i
+ * was held. */
+void intoer_gather(int P, int64_t L, const int64_t *real, int64_t S, const int64_t *starts,
+                   const int32_t *values, int64_t H, const int64_t *have, const int32_t *pm,
+                   const int32_t *ph, int32_t cap, int32_t *m, int32_t *h, uint8_t *held)
+{
+    int64_t piece = 0, t = 0;
+    for (int64_t i = 0; i < L; i++) {
+        const int64_t c = real[i];
+        if (c < 0) {
+            for (int p = 0; p < P; p++)
+                m[p * L + i] = h[p * L + i] = BIG;
+            held[i] = 0;
+            continue;
+        }
+        while (piece + 1 < S && starts[piece + 1] <= c) piece++;
+        while (t < H && have[t] < c) t++;
+        const int found = t < H && have[t] == c;
+        for (int p = 0; p < P; p++) {
+            if (found) {
+                m[p * L + i] = pm[p * H + t];
+                h[p * L + i] = ph[p * H + t];
+            } else {
+                const int32_t v = values[p * S + piece];
+                m[p * L + i] = cap;
+                h[p * L + i] = v < cap ? v : cap;
+            }
+        }
+        held[i] = (uint8_t)found;
+    }
+}

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from intoer_app.match.stream import COST
+from intoer_app.match import kernel
+from intoer_app.match.stream import BIG, COST
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,8 @@ class HiddenRow:
         (per pace), plus ``add[p]`` (the hidden cost and the pace's price, less what the row
         was shifted by), then each pace may take another's cost plus ``switch[from, to]``;
         capped."""
+        if kernel.available():
+            return HiddenRow(*kernel.hidden_step(self.starts, self.values, self.n, k, add, cap, switch), self.n)
         ends = np.append(self.starts[1:], self.n) + (k - 1)
         x = sorted_union(self.starts, ends[ends < self.n])
         lo, hi = self.piece(np.maximum(x - (k - 1), 0)), self.piece(x)
@@ -76,14 +79,35 @@ class HiddenRow:
             np.minimum(v, cap, out=v)
         return _merged(x, v, self.n)
 
+    def offer(self, cols: np.ndarray, h: np.ndarray, flags: np.ndarray, jump: int) -> None:
+        """Each node of the layout ``cols`` (-1: a blocker, offered nothing) takes this row's
+        cost where it is cheaper than ``h`` (P, len(cols)), in place, and gets the ``jump``
+        flag (a path from a column not stepped, followed back as a jump)."""
+        if kernel.available() and h.flags.c_contiguous and flags.flags.c_contiguous:
+            kernel.hidden_offer(self.starts, self.values, cols, h, flags, jump)
+            return
+        ok = cols >= 0
+        piece, blocker = self.piece(np.where(ok, cols, 0)), ~ok
+        for p in range(h.shape[0]):  # one pace at a time: a (P, N) temporary of a wide row is large
+            hb = self.values[p, piece]
+            hb[blocker] = BIG
+            take = hb < h[p]
+            np.copyto(h[p], hb, where=take)
+            flags[p, take] |= np.uint8(jump)
+
     def fold(self, cols: np.ndarray, values: np.ndarray, where: np.ndarray | None = None) -> "HiddenRow":
         """The row with ``values`` (P, len(cols)) at the sorted columns ``cols`` where they
-        are cheaper (only at the columns ``where`` says, None: all)."""
+        are cheaper (only at the columns ``where`` says, None: all; never at a column
+        below 0, a layout's blocker)."""
+        if kernel.available():
+            out = kernel.hidden_fold(self.starts, self.values, self.n, cols, values, where)
+            return self if out is None else HiddenRow(*out, self.n)
         cols, values = np.asarray(cols, np.int64), np.asarray(values, COST)
         piece = self.piece(cols)
         lower = np.zeros(cols.size, bool)
         for v, row in zip(values, self.values):  # one pace at a time: (P, N) is large at the free start
             lower |= v < row[piece]
+        lower &= cols >= 0  # a layout's blockers
         if where is not None:
             lower &= where
         if not lower.any():

@@ -1,15 +1,22 @@
-"""The streaming step's inner loops compiled in C (``_kernel.c``), when the install built them.
+"""The matcher's per-frame inner loops compiled in C (``_kernel.c``), when the install built them.
 
-One frame of ``stream._step_columns`` in numpy is a few dozen whole-row operations; on
-a short route their per-call cost, not the arithmetic, is the frame's time, and a wide
-row needs a dozen (P, N) temporaries. The C loop does the same integer arithmetic with
-the same tie-breaking in one pass, in place, so the answers are identical
-(``tests/test_match_kernel.py``). The route's cosines (``route_vectors.RouteVectors.cos``)
-are the other per-frame loop: the C one reads the 8-bit codes once where numpy first
-converts them to a float copy; its float sums differ from BLAS's in the last bits.
-``pip install`` builds it where a C compiler is
-(``setup.py``: optional, so an install without one still succeeds and runs the numpy
-step); ``INTOER_KERNEL=numpy`` turns it off.
+In numpy each of these loops is a few dozen whole-row operations, and on the rows a
+frame steps (9 paces x 1,000-3,000 columns) their per-call cost, not the arithmetic,
+is the frame's time; the C loops do the same integer arithmetic with the same
+tie-breaking in one pass each, so the answers are the numpy ones
+(``tests/test_match_kernel.py``):
+
+- ``step_columns``: one row of the recursion (``stream._step_columns``), in place;
+- ``hidden_step``, ``hidden_fold``, ``hidden_offer``: the off-route row's pieces
+  (``hidden_row.HiddenRow``), merges of sorted breakpoints;
+- ``gather``: the previous row laid out on the new step's columns
+  (``online.OnlineFlowMatcher._gather``);
+- ``dot_u8``: the route's 8-bit codes against a query vector
+  (``route_vectors.RouteVectors.cos``), read once where numpy makes a float copy first;
+  its float sums differ from BLAS's in the last bits.
+
+``pip install`` builds the library where a C compiler is (``setup.py``: optional, so an
+install without one still succeeds and runs numpy); ``INTOER_KERNEL=numpy`` turns it off.
 """
 
 from __future__ import annotations
@@ -21,7 +28,16 @@ import os
 import numpy as np
 
 _I32 = np.int32
-_P = ctypes.c_void_p
+_P, _INT, _I64, _C32 = ctypes.c_void_p, ctypes.c_int, ctypes.c_int64, ctypes.c_int32
+_SIGNATURES = {  # C function: (return type, argument types), as _kernel.c declares them
+    "intoer_step_columns": (_INT, [_INT, _I64, _INT, _P, _P, _P, _P, _P, _C32, _P, _P, _P, _P, _P, _P, _P]),
+    "intoer_dot_u8": (None, [_P, _I64, _P, _I64, _P, _P]),
+    "intoer_hidden_step": (_I64, [_INT, _I64, _P, _P, _I64, _I64, _P, _INT, _C32, _P, _P, _P, _I64]),
+    "intoer_hidden_lowered": (_I64, [_INT, _I64, _P, _P, _I64, _P, _P, _P, _P]),
+    "intoer_hidden_fold": (_I64, [_INT, _I64, _P, _P, _I64, _I64, _P, _P, _I64, _P, _P, _P, _I64]),
+    "intoer_hidden_offer": (None, [_INT, _I64, _P, _P, _I64, _P, _P, _P, ctypes.c_uint8]),
+    "intoer_gather": (None, [_INT, _I64, _P, _I64, _P, _P, _I64, _P, _P, _P, _C32, _P, _P, _P]),
+}
 
 
 def _load() -> ctypes.CDLL | None:
@@ -35,17 +51,11 @@ def _load() -> ctypes.CDLL | None:
         return None
     try:
         lib = ctypes.CDLL(spec.origin)
-        fn = lib.intoer_step_columns
-    except (OSError, AttributeError):
+        for name, (restype, argtypes) in _SIGNATURES.items():
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = restype, argtypes
+    except (OSError, AttributeError):  # not loadable here, or a library from an older build
         return None
-    fn.restype = ctypes.c_int
-    fn.argtypes = [ctypes.c_int, ctypes.c_int64, ctypes.c_int, _P, _P, _P, _P, _P, ctypes.c_int32,
-                   _P, _P, _P, _P, _P, _P, _P]
-    dot = getattr(lib, "intoer_dot_u8", None)
-    if dot is None:
-        return None
-    dot.restype = None
-    dot.argtypes = [_P, ctypes.c_int64, _P, ctypes.c_int64, _P, _P]
     return lib
 
 
@@ -53,7 +63,7 @@ _LIB = _load()
 
 
 def available() -> bool:
-    """Whether the compiled step is in use (``intoer bench`` reports it)."""
+    """Whether the compiled loops are in use (``intoer bench`` reports it)."""
     return _LIB is not None
 
 
@@ -100,3 +110,88 @@ def dot_u8(rows: np.ndarray, at: np.ndarray | None, w: np.ndarray) -> np.ndarray
     out = np.empty(count, np.float32)
     _LIB.intoer_dot_u8(_ptr(rows), rows.shape[1], None if idx is None else _ptr(idx), count, _ptr(w), _ptr(out))
     return out
+
+
+def _pieces(x: np.ndarray, v: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """The first ``count`` pieces of a C function's output, as arrays of their own."""
+    return x[:count].copy(), v[:, :count].copy()
+
+
+def hidden_step(starts: np.ndarray, values: np.ndarray, n: int, k: int, add: np.ndarray,
+                cap: int | None, switch: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """``hidden_row.HiddenRow.step`` in C: the new row's (starts, values)."""
+    starts = np.ascontiguousarray(starts, np.int64)
+    values = np.ascontiguousarray(values, _I32)
+    n_p, s = values.shape
+    add = np.ascontiguousarray(np.broadcast_to(np.asarray(add, _I32), (n_p,)))
+    sw = None if switch is None else np.ascontiguousarray(switch, _I32)
+    if starts.shape != (s,) or (sw is not None and sw.shape != (n_p, n_p)):
+        raise ValueError("compiled off-route step: the row's shapes do not agree")
+    width = 2 * s
+    x, v = np.empty(width, np.int64), np.empty((n_p, width), _I32)
+    got = _LIB.intoer_hidden_step(n_p, s, _ptr(starts), _ptr(values), int(n), int(k), _ptr(add),
+                                  int(cap is not None), int(cap or 0), None if sw is None else _ptr(sw),
+                                  _ptr(x), _ptr(v), width)
+    if got == -2:
+        raise MemoryError("compiled off-route step: out of memory")
+    if got < 0:
+        raise ValueError(f"compiled off-route step: {n_p} paces or {s} pieces out of its range")
+    return _pieces(x, v, got)
+
+
+def hidden_fold(starts: np.ndarray, values: np.ndarray, n: int, cols: np.ndarray, vals: np.ndarray,
+                where: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
+    """``hidden_row.HiddenRow.fold`` in C: the new row's (starts, values), None when no
+    column lowers it. Columns below 0 (a layout's blockers) are skipped."""
+    starts = np.ascontiguousarray(starts, np.int64)
+    values = np.ascontiguousarray(values, _I32)
+    cols = np.ascontiguousarray(cols, np.int64)
+    vals = np.ascontiguousarray(vals, _I32)
+    n_p, s = values.shape
+    c = cols.size
+    wh = None if where is None else np.ascontiguousarray(where, np.bool_).view(np.uint8)
+    if starts.shape != (s,) or vals.shape != (n_p, c) or (wh is not None and wh.shape != (c,)):
+        raise ValueError("compiled off-route fold: the row's shapes do not agree")
+    lowered = np.empty(max(c, 1), np.int64)
+    count = _LIB.intoer_hidden_lowered(n_p, s, _ptr(starts), _ptr(values), c, _ptr(cols), _ptr(vals),
+                                       None if wh is None else _ptr(wh), _ptr(lowered))
+    if count == 0:
+        return None
+    width = s + 2 * count  # sized by the columns that lower the row, not by the layout
+    x, v = np.empty(width, np.int64), np.empty((n_p, width), _I32)
+    got = _LIB.intoer_hidden_fold(n_p, s, _ptr(starts), _ptr(values), int(n), c, _ptr(cols), _ptr(vals),
+                                  count, _ptr(lowered), _ptr(x), _ptr(v), width)
+    if got < 0:
+        raise ValueError(f"compiled off-route fold: {n_p} paces or {s} pieces out of its range")
+    return _pieces(x, v, got)
+
+
+def hidden_offer(starts: np.ndarray, values: np.ndarray, cols: np.ndarray, h: np.ndarray,
+                 flags: np.ndarray, jump: int) -> None:
+    """The row's costs offered to a layout's hidden nodes ``h`` (P, L), in place: where the
+    row is cheaper a node takes its cost and ``flags`` gets ``jump``; a blocker (column
+    below 0) is offered out of reach."""
+    starts = np.ascontiguousarray(starts, np.int64)
+    values = np.ascontiguousarray(values, _I32)
+    cols = np.ascontiguousarray(cols, np.int64)
+    n_p, s = values.shape
+    if (h.dtype != _I32 or flags.dtype != np.uint8 or not h.flags.c_contiguous or not flags.flags.c_contiguous
+            or h.shape != (n_p, cols.size) or flags.shape != h.shape or starts.shape != (s,)):
+        raise ValueError("compiled off-route offer: the row's shapes do not agree")
+    _LIB.intoer_hidden_offer(n_p, s, _ptr(starts), _ptr(values), cols.size, _ptr(cols), _ptr(h), _ptr(flags),
+                             int(jump))
+
+
+def gather(real: np.ndarray, starts: np.ndarray, values: np.ndarray, have: np.ndarray, pm: np.ndarray,
+           ph: np.ndarray, cap: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``online.OnlineFlowMatcher._gather`` in C: (m, h, held) on the layout ``real``."""
+    real, starts, have = (np.ascontiguousarray(x, np.int64) for x in (real, starts, have))
+    values, pm, ph = (np.ascontiguousarray(x, _I32) for x in (values, pm, ph))
+    n_p, s = values.shape
+    if starts.shape != (s,) or pm.shape != (n_p, have.size) or ph.shape != pm.shape:
+        raise ValueError("compiled gather: the rows' shapes do not agree")
+    m, h = np.empty((n_p, real.size), _I32), np.empty((n_p, real.size), _I32)
+    held = np.empty(real.size, np.bool_)
+    _LIB.intoer_gather(n_p, real.size, _ptr(real), s, _ptr(starts), _ptr(values), have.size, _ptr(have),
+                       _ptr(pm), _ptr(ph), int(cap), _ptr(m), _ptr(h), _ptr(held))
+    return m, h, held

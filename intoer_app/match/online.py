@@ -41,6 +41,7 @@ from collections import deque
 
 import numpy as np
 
+from intoer_app.match import kernel
 from intoer_app.match.base import check_query, check_route_rows
 from intoer_app.match.hidden_cost import hidden_cost_from_spread
 from intoer_app.match.hidden_row import HiddenRow, sorted_union
@@ -50,7 +51,7 @@ from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import RouteAxis, usual_spacing
 from intoer_app.match.route_entry import RouteEntry
 from intoer_app.match.similarity import RunningStandardizer, discount_evidence, novelty
-from intoer_app.match.stream import BIG, COST, Pointers, StreamState, advance, backtrace, expected_steps, first_row, step_costs
+from intoer_app.match.stream import BIG, COST, JUMP_H, Pointers, StreamState, advance, backtrace, expected_steps, first_row, step_costs
 
 VIEW_HISTORY = 64  # query views kept for the stand-still baseline (over 6 s at 10 frames/s)
 # sub-columns: below this, stepping every column is faster (measured 2026-12-15 on real
@@ -343,6 +344,9 @@ class OnlineFlowMatcher:
         if real is None and st.cols is None:
             return st, None
         cap = self._cap if self._cap is not None else BIG
+        if kernel.available():
+            m, h, held = kernel.gather(real, self._bg.starts, self._bg.values, st.cols, st.m, st.h, cap)
+            return StreamState(m, h, st.base, real), held
         n_p, L = st.m.shape[0], real.size
         pos = np.flatnonzero(real >= 0)
         m = np.full((n_p, L), BIG, COST)
@@ -371,17 +375,9 @@ class OnlineFlowMatcher:
         as a jump), then fold the stepped columns' hidden costs into the row."""
         bg = self._bg.step(k, self._hid[0] + pace_cost - lo, self._cap,
                            self._pace_switch if self._paces.size > 1 else None)
-        real = st.cols
-        ok = real >= 0
-        piece, blocker = bg.piece(np.where(ok, real, 0)), ~ok
-        h = st.h  # the step's own array: where(hb < h, hb, h) in place, one pace at a time
-        for p in range(h.shape[0]):
-            hb = bg.values[p, piece]
-            hb[blocker] = BIG
-            take = hb < h[p]
-            np.copyto(h[p], hb, where=take)
-            ptr.add_jump_h(take, p)
-        self._bg = bg.fold(real, h, ok)
+        real, h = st.cols, st.h  # the step's own array, in place
+        bg.offer(real, h, ptr.flags, JUMP_H)
+        self._bg = bg.fold(real, h, real >= 0)
         return StreamState(st.m, h, st.base, real)
 
     def _prune(self, st: StreamState, entry_ahead: np.ndarray) -> tuple[StreamState, np.ndarray | None]:

@@ -164,11 +164,6 @@ class Pointers:
         return Pointers(self.s_m[:, keep], self.s_h[:, keep], self.flags[:, keep], self.paces[:, keep],
                         self.best, self.cols, self.held, slot)
 
-    def add_jump_h(self, take: np.ndarray, pace: int) -> None:
-        """Hidden nodes of one pace whose cost the off-route row replaced (a jump when
-        followed back)."""
-        self.flags[pace, take] |= np.uint8(JUMP_H)
-
     def flag(self, bit: int) -> np.ndarray:
         """(P, N) bool of one bit."""
         return (self.flags & bit) != 0
