@@ -18,6 +18,19 @@
 #include <stdlib.h>
 
 #define BIG ((int32_t)1 << 29)
+
+/* The vectorized loops are compiled for the baseline CPU and for SSE4.1 and AVX2 (x86-64
+ * with GCC or Clang): the loader picks the best clone the CPU has when the library is
+ * loaded, so a build runs on any x86-64 and uses what it finds there (SSE4.1's integer
+ * minimum made the step 2.3x faster than plain SSE2, AVX2 1.3x more). Elsewhere (a
+ * Raspberry Pi's aarch64: NEON is its baseline) one version. The helpers are inlined
+ * into each clone. */
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(INTOER_NO_CLONES)
+#define CLONES __attribute__((target_clones("avx2", "sse4.1", "default")))
+#else
+#define CLONES
+#endif
+#define INLINE static inline __attribute__((always_inline))
 #define MAX_PACES 16
 #define TILE 256
 
@@ -37,7 +50,7 @@ typedef struct {
 } Tile;
 
 /* one doubling pass: the window ending at t joined with the one ending at t - step */
-static void merge(const int32_t *restrict vi, const int32_t *restrict ai,
+INLINE void merge(const int32_t *restrict vi, const int32_t *restrict ai,
                   int32_t *restrict vo, int32_t *restrict ao, int E, int step)
 {
     for (int t = 0; t < step && t < E; t++) {
@@ -55,7 +68,7 @@ static void merge(const int32_t *restrict vi, const int32_t *restrict ai,
 /* min over s < kk (and s <= j) of x[j - s], and the smallest such s, for the tile's
  * columns a .. a + L - 1: windows doubled in width (log kk passes over the tile and the
  * kk - 1 columns behind it, instead of kk), as stream.window_min does */
-static void window_min(const int32_t *restrict x, int64_t a, int L, int64_t kk,
+INLINE void window_min(const int32_t *restrict x, int64_t a, int L, int64_t kk,
                        int32_t *restrict out, int32_t *restrict arg, Tile *t)
 {
     const int back = (int)(kk - 1), E = L + back; /* buffer index u is column a - back + u */
@@ -81,7 +94,7 @@ static void window_min(const int32_t *restrict x, int64_t a, int L, int64_t kk,
     }
 }
 
-static void minima(Tile *t, const int32_t *restrict mp, const int32_t *restrict hp,
+INLINE void minima(Tile *t, const int32_t *restrict mp, const int32_t *restrict hp,
                    const int32_t *restrict scp, int64_t a, int L, int64_t kk)
 {
     int32_t *restrict mm = t->mm, *restrict amm = t->amm;
@@ -104,7 +117,7 @@ static void minima(Tile *t, const int32_t *restrict mp, const int32_t *restrict 
     window_min(mp, a, L, kk, t->mw, t->amw, t);
 }
 
-static void combine(Tile *t, const int32_t *restrict d, const int32_t *restrict c,
+INLINE void combine(Tile *t, const int32_t *restrict d, const int32_t *restrict c,
                     const int32_t *restrict entry, int32_t sw, int L)
 {
     for (int i = 0; i < L; i++) {
@@ -128,7 +141,7 @@ static void combine(Tile *t, const int32_t *restrict d, const int32_t *restrict 
  * Out: s_m, s_h (advances), flags (bit 0 matched node came from a matched one, bit 1 the
  * hidden node did), paces (pace taken over: matched node low 4 bits, hidden high 4).
  * Returns 0, -1 when P or K is out of the range the outputs can hold, -2 out of memory. */
-int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t *h,
+CLONES int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t *h,
                         const int32_t *d, const int32_t *c, const int32_t *sc, int32_t sw,
                         const int32_t *entry, const int32_t *pace_cost,
                         const int32_t *pace_switch, uint8_t *s_m, uint8_t *s_h,
@@ -198,7 +211,7 @@ int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t *h,
  * read once, never converted to a float copy. Eight partial sums, so the loop
  * vectorizes without reordering a single sum (the total differs from a BLAS float32
  * sum in the last bits). */
-void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at, int64_t count,
+CLONES void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at, int64_t count,
                    const float *w, float *out)
 {
     for (int64_t i = 0; i < count; i++) {
@@ -247,7 +260,7 @@ static int64_t join_equal(int P, int64_t X, int64_t *x, int32_t *v, int64_t stri
  * add[p], then each pace may take another's cost plus sw[from * P + to] (0: none), then
  * the cap (has_cap). Out: up to 2 S - 1 pieces in xo / vo (stride ostride); returns how
  * many, -1 on a bad argument, -2 out of memory. */
-int64_t intoer_hidden_step(int P, int64_t S, const int64_t *starts, const int32_t *values,
+CLONES int64_t intoer_hidden_step(int P, int64_t S, const int64_t *starts, const int32_t *values,
                            int64_t n, int64_t k, const int32_t *add, int has_cap, int32_t cap,
                            const int32_t *sw, int64_t *xo, int32_t *vo, int64_t ostride)
 {
