@@ -490,6 +490,10 @@ def main(argv=None) -> int:
                     help="override a PolicySettings field (for studies, not for docs)")
     ap.add_argument("--match", action="append", default=[], metavar="KEY=VALUE",
                     help="override a FlowParams field (for studies, not for docs)")
+    ap.add_argument("--sparse", action="store_true",
+                    help="step only the candidate columns however short the route (the restricted "
+                         "mode, which routes this short skip: online.SPARSE_ABOVE = 0), to check it "
+                         "against the exact one (issue 13); for studies, not for docs")
     ap.add_argument("--heard", action="store_true",
                     help="also render each walk's cues through the audio engine (espeak-ng) "
                          "and print what was heard: utterances/min, share in full, cut, dropped, "
@@ -502,6 +506,10 @@ def main(argv=None) -> int:
 
     from intoer_app.match.params import FlowParams
 
+    if a.sparse:
+        from intoer_app.match import online
+
+        online.SPARSE_ABOVE = 0
     overrides, match_overrides = sc.overrides(a.set, PolicySettings()), sc.overrides(a.match, FlowParams())
     settings, params = PolicySettings(**overrides), FlowParams(**match_overrides)
     emb = CachedEmbedder(Embedder())
@@ -542,7 +550,7 @@ def main(argv=None) -> int:
         print("\n" + heard_table(results))
     sw = sweep_table(sweep(results, settings))
     print("\n" + sw)
-    if not a.no_docs and not overrides and not match_overrides:
+    if not a.no_docs and not overrides and not match_overrides and not a.sparse:
         write_docs(results, tab, tot, settings, sw)
     return 0
 

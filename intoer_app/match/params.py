@@ -102,9 +102,10 @@ class FlowParams:
         index finds most alike to the frame (where a new track may start). The off-route
         nodes of every other column are kept exactly, as a step function
         (``match/hidden_row.py``). "all" steps every column (the recursion tested against
-        OR-Tools): the exact mode "auto" is checked against. Same answers on all 8
-        accuracy pairs and on 47 of 48 honest walks (stops not compared), one frame
-        apart on the 48th (docs/performance.md); 20 and 2: the first sparse version's
+        OR-Tools): the exact mode "auto" is checked against. The same P / R / F1 on all
+        8 accuracy pairs, and on the 64 honest walks forced to the restricted mode
+        (``benchmarks/guidance_walks.py --sparse``) 63 identical on every figure and
+        one F1 0.0018 lower (docs/performance.md); 20 and 2: the first sparse version's
         values, not tuned (with 200 candidates, every Gardens Point frame, no answer
         changed).
     ``pace_prior``: offline matcher only: cost added to a whole walk explained at a pace
