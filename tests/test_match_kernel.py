@@ -61,7 +61,7 @@ def test_compiled_step_refuses_what_it_cannot_hold():
 @needs_kernel
 def test_compiled_dot_product_of_codes_equals_numpy_and_checks_its_rows():
     rng = np.random.default_rng(3)
-    rows = rng.integers(0, 256, (50, 8200)).astype(np.uint8)  # not a multiple of its 16 lanes
+    rows = rng.integers(0, 256, (50, 8200)).astype(np.uint8)  # not a multiple of its 64 lanes
     w = rng.standard_normal(8200).astype(np.float32)
     want = rows.astype(np.float64) @ w.astype(np.float64)
     np.testing.assert_allclose(kernel.dot_u8(rows, None, w), want, rtol=1e-5, atol=1e-2)

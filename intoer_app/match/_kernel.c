@@ -208,21 +208,23 @@ CLONES int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t *h,
 
 /* out[i] = sum_k rows[at[i]][k] * w[k] for uint8 rows of D values (at = 0: rows 0 ..
  * count - 1): the route's 8-bit codes against a per-query vector (route_vectors.cos),
- * read once, never converted to a float copy. Eight partial sums, so the loop
- * vectorizes without reordering a single sum (the total differs from a BLAS float32
- * sum in the last bits). */
+ * read once, never converted to a float copy. 64 partial sums, so the loop vectorizes
+ * without reordering a single sum and keeps eight 8-lane (or sixteen 4-lane) sums in
+ * flight: with 16 it ran 4 lanes wide at 2.2 GB/s over a one-hour route's codes, with 64
+ * at 5 GB/s (memory gives 17), and the 10k route's frames went 5.4 -> 3.7 ms under
+ * cProfile. The total differs from a BLAS float32 sum in the last bits. */
 CLONES void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at, int64_t count,
                    const float *w, float *out)
 {
     for (int64_t i = 0; i < count; i++) {
         const uint8_t *restrict r = rows + (at ? at[i] : i) * D;
-        float acc[16] = {0};
+        float acc[64] = {0}; /* lane l sums the values at k + l */
         int64_t k = 0;
-        for (; k + 16 <= D; k += 16)
-            for (int l = 0; l < 16; l++)
+        for (; k + 64 <= D; k += 64)
+            for (int l = 0; l < 64; l++)
                 acc[l] += (float)r[k + l] * w[k + l];
         float total = 0.0f;
-        for (int l = 0; l < 16; l++)
+        for (int l = 0; l < 64; l++)
             total += acc[l];
         for (; k < D; k++)
             total += (float)r[k] * w[k];

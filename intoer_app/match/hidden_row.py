@@ -16,7 +16,8 @@ of columns the sparse matcher does not step (``online.OnlineFlowMatcher``, candi
 One row per pace track, sharing the pieces' starts, and one frame also lets each pace
 take over another's cost at the pace-switch price, as ``stream.advance`` does: so these
 are the very costs stepping every column gives. Values are integers on the matcher's
-relative scale (``stream.StreamState``).
+relative scale (``stream.StreamState``). The step, the fold and the offer run compiled
+where the install built ``match/kernel.py``'s library, with the same pieces out.
 """
 
 from __future__ import annotations

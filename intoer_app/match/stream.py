@@ -231,7 +231,9 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
     is stepped ``block`` columns at a time, each with the K - 1 columns before it, and
     written over ``st``'s own arrays (``st`` is consumed): at the free start of a
     one-hour route every column is stepped (9 x 216k nodes), and the step then holds
-    one row of costs and a block's temporaries instead of two rows and a dozen."""
+    one row of costs and a block's temporaries instead of two rows and a dozen. The
+    compiled step (``match/kernel.py``, where the install built it) does the same
+    arithmetic over the whole row in place, with the same answers."""
     d, c, entry, sc, pace_cost = (np.asarray(x, COST) for x in (d, c, entry, sc, pace_cost))
     n_p, n = st.m.shape
     k = sc.shape[1]
