@@ -19,7 +19,6 @@
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import os
 
 BLAS_THREAD_ENV = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -39,8 +38,8 @@ def fix_mmap_threshold() -> bool:
 
     if "MALLOC_MMAP_THRESHOLD_" in os.environ or not kernel.available():
         return False
-    try:
-        mallopt = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").mallopt
+    try:  # the process's own symbols: libc is loaded already (no ldconfig run to find it)
+        mallopt = ctypes.CDLL(None).mallopt
     except (OSError, AttributeError):
         return False
     mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int

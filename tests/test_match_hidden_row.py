@@ -107,18 +107,24 @@ def test_sparse_answers_a_walk_begun_before_the_route_as_every_column_does():
     assert some._state.m.shape[1] < some._sub.n_sub / 4  # it really steps few columns
 
 
-def test_sparse_answers_a_detour_and_a_slower_pace_as_every_column_does():
-    rng = np.random.default_rng(8)
+SLOW, AWAY = 120, 25  # frames of the walk below at half pace, then off the route
+
+
+def slow_detour_walk(rng):
+    """A synthetic route, and a walk along it at half the recording's pace for ``SLOW``
+    frames, ``AWAY`` frames off it, then back at the recording's pace."""
     route, mean, std = _route_and_walk(rng)
-    away = rng.normal(0, 1, (25, route.shape[1])).astype(np.float32) * route.std(0) + mean
-    slow = np.repeat(np.arange(100, 160), 2)  # half the recording's pace
-    after = np.arange(200, 300)
-    query = np.concatenate([route[slow], away, route[after]])
-    query = (query + rng.normal(0, 0.3, query.shape)).astype(np.float32)
+    away = rng.normal(0, 1, (AWAY, route.shape[1])).astype(np.float32) * route.std(0) + mean
+    query = np.concatenate([route[np.repeat(np.arange(100, 100 + SLOW // 2), 2)], away, route[200:300]])
+    return route, mean, std, (query + rng.normal(0, 0.3, query.shape)).astype(np.float32)
+
+
+def test_sparse_answers_a_detour_and_a_slower_pace_as_every_column_does():
+    route, mean, std, query = slow_detour_walk(np.random.default_rng(8))
     a, b, some = _both(route, mean, std, query, np.arange(len(query), dtype=float))
     assert [r.route_index for r in a] == [r.route_index for r in b]
     # the same recent paths, though the sparse rows keep pointers of kept positions only
     assert [r.recent for r in a] == [r.recent for r in b]
     assert any(p.slot is not None and p.s_m.shape[1] < p.cols.size for p in some._ptrs)
-    off = [r.route_index for r in b[len(slow) + 8:len(slow) + len(away)]]
+    off = [r.route_index for r in b[SLOW + 8:SLOW + AWAY]]
     assert off.count(None) >= len(off) - 2  # the detour is answered "off route"

@@ -132,13 +132,9 @@ def test_the_sparse_matcher_answers_the_same_with_and_without_the_compiled_parts
     if not kernel.available():
         pytest.skip("the compiled step was not built")
     from intoer_app.match import FlowParams, make_matcher
-    from test_match_hidden_row import _route_and_walk
+    from test_match_hidden_row import slow_detour_walk
 
-    rng = np.random.default_rng(8)
-    route, mean, std = _route_and_walk(rng)
-    away = rng.normal(0, 1, (25, route.shape[1])).astype(np.float32) * route.std(0) + mean
-    query = np.concatenate([route[np.repeat(np.arange(100, 160), 2)], away, route[200:300]])
-    query = (query + rng.normal(0, 0.3, query.shape)).astype(np.float32)
+    route, mean, std, query = slow_detour_walk(np.random.default_rng(8))
     params = FlowParams(c=0.9, still_cosine=1.0)
     times = np.arange(len(route), dtype=float)
 

@@ -74,10 +74,10 @@ def test_stream_equals_ortools_min_cost_flow(seed, block):
 
 
 @pytest.mark.parametrize("block", [5, 64, 999])
-def test_a_row_stepped_in_blocks_is_the_row_stepped_whole(block):
+def test_a_row_stepped_in_blocks_is_the_row_stepped_whole(block, step_kind, monkeypatch):
     """Nine paces, pace switches, blockers, the cap: stepping a wide row a block of
-    columns at a time (over its own arrays) gives every cost and pointer of stepping it
-    at once."""
+    columns at a time (over its own arrays, numpy's step) gives every cost and pointer of
+    stepping it at once (with this run's step: the compiled one has no blocks)."""
     rng = np.random.default_rng(block)
     p, n = 9, 1000
     m0, h0 = rng.integers(0, 9000, (p, n)), rng.integers(0, 9000, (p, n))
@@ -89,6 +89,7 @@ def test_a_row_stepped_in_blocks_is_the_row_stepped_whole(block):
     cost = rng.integers(0, 30, p)
     state = lambda: StreamState(m0.astype(COST), h0.astype(COST))  # noqa: E731
     whole = advance(state(), d, c, sc, 300, e, cost, switch, 8000, block=n)
+    monkeypatch.setattr(kernel, "available", lambda: False)  # blocks are the numpy step's
     parts = advance(state(), d, c, sc, 300, e, cost, switch, 8000, block=block)
     assert whole[0].base == parts[0].base
     assert np.array_equal(whole[0].m, parts[0].m) and np.array_equal(whole[0].h, parts[0].h)

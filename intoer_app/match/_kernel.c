@@ -16,6 +16,7 @@
 #include <stdint.h>
 #include <limits.h>
 #include <stdlib.h>
+#include <string.h>
 
 #define BIG ((int32_t)1 << 29)
 
@@ -282,8 +283,7 @@ CLONES int64_t intoer_hidden_step(int P, int64_t S, const int64_t *starts, const
             xo[X++] = next;
     }
     /* each breakpoint's window of pieces, per pace: the minimum plus add */
-    int32_t *w = sw && P > 1 ? malloc(sizeof(int32_t) * (size_t)P * (size_t)(X > 0 ? X : 1)) : vo;
-    const int64_t ws = w == vo ? ostride : X;
+    int32_t *w = malloc(sizeof(int32_t) * (size_t)P * (size_t)(X > 0 ? X : 1));
     if (!w)
         return -2;
     int64_t lo = 0, hi = 0;
@@ -296,32 +296,32 @@ CLONES int64_t intoer_hidden_step(int P, int64_t S, const int64_t *starts, const
             int32_t mn = row[lo];
             for (int64_t q = lo + 1; q <= hi; q++)
                 mn = row[q] < mn ? row[q] : mn;
-            w[p * ws + i] = wrap_add(mn, add[p]);
+            w[p * X + i] = wrap_add(mn, add[p]);
         }
     }
     /* the pace take-over, one pass over the breakpoints per pair of paces, then the cap */
     for (int p = 0; p < P; p++) {
         int32_t *restrict o = vo + (int64_t)p * ostride;
-        if (w != vo) {
-            const int32_t *restrict w0 = w;
+        if (sw && P > 1) {
             const int32_t s0 = sw[0 * P + p];
             for (int64_t i = 0; i < X; i++)
-                o[i] = wrap_add(w0[i], s0);
+                o[i] = wrap_add(w[i], s0);
             for (int q = 1; q < P; q++) {
-                const int32_t *restrict wq = w + (int64_t)q * ws;
+                const int32_t *restrict wq = w + (int64_t)q * X;
                 const int32_t sq = sw[q * P + p];
                 for (int64_t i = 0; i < X; i++) {
                     const int32_t c = wrap_add(wq[i], sq);
                     o[i] = c < o[i] ? c : o[i];
                 }
             }
+        } else {
+            memcpy(o, w + (int64_t)p * X, sizeof(int32_t) * (size_t)X);
         }
         if (has_cap)
             for (int64_t i = 0; i < X; i++)
                 o[i] = o[i] > cap ? cap : o[i];
     }
-    if (w != vo)
-        free(w);
+    free(w);
     return join_equal(P, X, xo, vo, ostride);
 }
 
