@@ -199,6 +199,7 @@ SWEEPS = {  # one knob at a time around the defaults, replayed on the recorded a
     "pace_window_s": (6.0,),
     "tight_residual_frames": (1.0, 3.0),
     "nn_agree_frames": (4,),
+    "repeat_novelty": (0.0, 1.0),
 }
 
 

@@ -89,6 +89,14 @@ def test_a_stop_on_the_route_is_held_where_it_is():
     assert during[-1] is None or during[-1] <= 17, during
     assert sum(j is not None for j in during) >= 5, during
     assert res[-1].route_index is not None and abs(res[-1].route_index - 29) <= 2
+    # the stop's repeated views bring almost no new evidence, and a stop answered
+    # without a position is "unsure" (on the route, not where), not "off route", which
+    # the cue policy does not count against the track (PolicySettings.repeat_novelty)
+    assert all(r.novelty < 0.1 for r in res[17:24]), [r.novelty for r in res[16:24]]
+    assert all(r.novelty == 1.0 for r in res[25:]), [r.novelty for r in res[25:]]
+    unplaced = [r for r in res[16:24] if r.route_index is None]
+    assert unplaced and all(r.unsure for r in unplaced)  # the stop's last frames
+    assert not any(r.unsure for r in res if r.route_index is not None)
 
 
 def test_per_row_motion_prior_gives_the_same_optimum_in_dp_and_ortools():

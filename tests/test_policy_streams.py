@@ -290,6 +290,36 @@ def test_off_route_threshold_is_a_sustained_run(n_bad, conf, flips):
     assert (CueKind.BACK_ON_ROUTE in kinds) is flips
 
 
+def unsure(q: int, novelty: float) -> MatchResult:
+    """The matcher's cheapest path is on the route, but not where (no position)."""
+    return MatchResult(q, None, 0.05, 0.4, q, timestamp=q * DT, unsure=True, novelty=novelty)
+
+
+@pytest.mark.parametrize("novelty, flips", [(0.05, False), (0.45, False), (0.6, True), (1.0, True)])
+def test_standing_still_is_not_leaving(novelty, flips):
+    """A walker waiting at a crossing repeats one view: the matcher cannot tell standing
+    from walking on without new evidence and grows unsure. Twelve such frames are not
+    "off route" (and so no "back on route" when the walk goes on); twelve unsure
+    frames whose views change are (``repeat_novelty`` 0.5)."""
+    assert PolicySettings().repeat_novelty == 0.5
+    stream = clean_walk()
+    for q in range(40, 52):
+        stream[q] = unsure(q, novelty)
+    kinds = [k for _, k, _ in run(CuePolicy(facts()), stream)]
+    assert (CueKind.OFF_ROUTE in kinds) is flips
+    assert (CueKind.BACK_ON_ROUTE in kinds) is flips
+
+
+def test_a_repeated_view_the_matcher_places_off_route_still_counts():
+    """Only an unsure answer is neutral: a repeated view whose cheapest path goes off
+    the route (a walker who stopped after leaving it) still counts against the track."""
+    stream = clean_walk()
+    for q in range(40, 52):
+        stream[q] = MatchResult(q, None, 0.6, -0.1, None, timestamp=q * DT, novelty=0.0)
+    kinds = [k for _, k, _ in run(CuePolicy(facts()), stream)]
+    assert CueKind.OFF_ROUTE in kinds
+
+
 def test_stuck_matcher_position_stays_within_tolerance():
     """A matcher that sticks on one route frame while the walker moves on (seen on
     Gardens Point): the stated position follows the walker's pace, not the stuck frame,

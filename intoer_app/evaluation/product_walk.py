@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable, Iterable, Iterator, Sequence
 
@@ -151,8 +151,7 @@ class _Watch:
             s.cues = []
             if s.match is not None:
                 r = next(results)
-                s.match = MatchResult(r.query_index, r.route_index, r.confidence, r.similarity,
-                                      r.best_index, s.timestamp, r.recent)
+                s.match = replace(r, timestamp=s.timestamp)
         log.cues = []
 
     def __getattr__(self, name):

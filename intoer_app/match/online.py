@@ -330,7 +330,7 @@ class OnlineFlowMatcher:
             self._state = st
         # the answer reads every node stepped this frame; only then are the ones that
         # cannot change any later answer let go
-        res = self._answer(z, sim, frames, near, col_cost, timestamp)
+        res = self._answer(z, sim, frames, near, col_cost, timestamp, new)
         self._state, keep = self._prune(self._state, entry_ahead)
         if keep is not None and self._ptrs and self._ptrs[-1].cols is real and not keep.all():
             self._ptrs[-1] = self._ptrs[-1].kept(keep)
@@ -415,7 +415,7 @@ class OnlineFlowMatcher:
         low = self._bg.min() + self._sw + d_far - int(self._hid[0])
         return max(low if self._cap is None else min(low, self._cap), 0)
 
-    def _answer(self, z, sim, frames, near, col_cost, timestamp) -> MatchResult:
+    def _answer(self, z, sim, frames, near, col_cost, timestamp, novelty_: float) -> MatchResult:
         p, st = self.params, self._state
         pace, sub, on = st.best()
         bm, bh = st.m.min(axis=0), st.h.min(axis=0)
@@ -426,7 +426,8 @@ class OnlineFlowMatcher:
         col = self._sub.column(sub, col_cost)
         j = self.axis.route_index(col, on)
         self._entry.observe(j is not None, conf)
-        if j is not None and conf < p.min_confidence:
+        unsure = j is not None and conf < p.min_confidence
+        if unsure:
             j = None
         path = backtrace(list(self._ptrs), (pace, sub, on))
         recent = tuple(self.axis.route_index(self._sub.column(c, None), m) for _, c, m in path[:-1])
@@ -446,6 +447,8 @@ class OnlineFlowMatcher:
             best_index=int(best),
             timestamp=float(timestamp),
             recent=recent + (j,),
+            unsure=unsure,
+            novelty=float(novelty_),
         )
         self._t += 1
         return res

@@ -9,9 +9,14 @@ from dataclasses import dataclass
 class MatchResult:
     """The matcher's answer for query frame ``query_index``.
 
-    ``route_index`` is the matched route frame, or ``None`` when the frame is judged off
-    route (the flow went through a hidden node). ``confidence`` in [0, 1] is how much the
-    position may be trusted; the cue policy stays silent about position when it is low.
+    ``route_index`` is the matched route frame, or ``None`` when the frame has no
+    position: judged off route (the flow went through a hidden node), or ``unsure``, when
+    the cheapest path is on the route but its place is not known well enough to state
+    (confidence below the matcher's ``min_confidence``). ``confidence`` in [0, 1] is how
+    much the answer may be trusted; the cue policy stays silent about position when it
+    is low. ``novelty`` (0..1, ``similarity.novelty``) is how much new evidence the frame
+    brought: about 0 when it repeats the view before it (a walker standing still), so
+    that an unsure answer then is not taken as a sign of having left the route.
     ``similarity`` is the raw standardized cosine similarity of the chosen pair (for
     diagnostics), ``best_index`` the single-frame nearest neighbour.
 
@@ -30,6 +35,8 @@ class MatchResult:
     best_index: int | None = None
     timestamp: float = 0.0
     recent: tuple[int | None, ...] = ()
+    unsure: bool = False
+    novelty: float = 1.0
 
     @property
     def on_route(self) -> bool:

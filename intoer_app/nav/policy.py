@@ -83,6 +83,21 @@ class PolicySettings:
     # against 1, and 4 only moved the slowest from 5 frames to 4.
     off_route_frames: int = setting(5, '"off route" once this many frames speak against the track',
                                     **_FRAMES1)
+    # While tracking, a frame the matcher is unsure of (its cheapest path is on the
+    # route, but not where) counts against the track only when the view has changed: a
+    # walker waiting at a crossing repeats one view, the matcher cannot tell standing
+    # from walking on without new evidence and so grows unsure within about 5 frames,
+    # and that is not a sign of having left (it said "off route" at 2 of the 3 stops of
+    # the tuning set's stop walk, and back on route when the walker moved on). Such a
+    # frame is neutral below this ``MatchResult.novelty``.
+    # Value: 0.5 (2026-12-15), chosen before measuring: half of what the matcher counts
+    # as a new look (``FlowParams.still_cosine``). On the tuning set the repeated frames
+    # of the stop walk (sensor noise, sigma 2 grey levels) bring 0.05 and every frame of
+    # a moving walk 1.0 (5th percentile); on Nordland (report-only) a stop's frames bring
+    # 0.3-0.45 and a moving train's 0.12 at the 5th percentile, so there an unsure frame
+    # on a featureless stretch is neutral too.
+    repeat_novelty: float = setting(0.5, "an unsure frame that brings less new evidence than this is neutral "
+                                    "while tracking", lo=0, hi=1)
     # Never localized since the start (or since the camera came back): after this many
     # frames without a position fix say "Route not found yet." once -- never "off route",
     # because the matcher may simply not have settled (or it is dark).
@@ -410,7 +425,9 @@ class CuePolicy:
         if obs is not None and obs.confidence >= s.position_confidence:
             mem.last_confident_t = t
         mem.times.append((m.query_index, t))
-        if mem.state is _State.ON:
+        if mem.state is _State.ON and obs is None and m.unsure and m.novelty < s.repeat_novelty:
+            cues = []  # standing still, most likely: no evidence either way
+        elif mem.state is _State.ON:
             cues = self._update_on(obs, t)
         else:
             cues = self._update_searching(obs, t, m)
