@@ -72,6 +72,17 @@ class FlowParams:
         constant-pace Nordland pair fell F1 0.991 -> 0.914 (0.1: 0.954, 0.25: 0.931,
         0.5: 0.922), beyond the 0.01 the constant-pace table may lose. Kept at 0 until a
         rule tells a standing walker from a moving camera that sees little change.
+    ``still_free_below``: online and offline: a frame whose novelty is below this
+        repeats the view outright for the motion prior (novelty 0: standing still as free
+        as walking on; its evidence still counts its novelty). 0 = off. Tried at 0.5
+        (the cue policy's ``repeat_novelty``) on 2026-12-15 against a rule set before
+        measuring (ship if no tuning walk gets worse and no pair of docs/accuracy.md
+        loses more than 0.01 F1): the day stop walk rose P 0.901 / R 0.844 -> 0.981 /
+        0.882 (a stop's frames with sensor noise bring 0.05, so standing was charged a
+        little and walking on was not), no other tuning walk changed, but the
+        constant-pace Nordland pair fell F1 0.991 -> 0.932 (its first-third pair 0.955
+        -> 0.901): a train on a featureless stretch repeats its view too, and with
+        standing as free as moving, ties go to standing. Kept at 0.
     ``paces``: the walk's pace relative to the recording (route seconds per walk
         second) is unknown -- a blind pedestrian with a cane usually walks slower than
         the helper who recorded the route, and speeds up and slows down -- so the online
@@ -232,6 +243,8 @@ class FlowParams:
                                       lo=0, hi=3600)
     still_stand: float = setting(0.0, "how much a repeated view charges walking on (0 free, 1 stand-still)",
                                  lo=0, hi=1)
+    still_free_below: float = setting(0.0, "a frame bringing less new evidence than this repeats the view: "
+                                      "standing still is free", lo=0, hi=1)
     c_kappa: float = setting(KAPPA, 'c "auto": spreads of far-frame cosines a match must beat',
                              lo=0, lo_open=True, hi=100)
     gap_factor: float = setting(GAP_FACTOR, "fill_gaps: a step this many usual spacings long has frames missing",
@@ -263,9 +276,15 @@ class FlowParams:
         costs = [motion_step_cost(self.k_plus_1, self.step_penalty, v) for v in self.paces]
         if novelty is None or np.all(np.asarray(novelty) >= 1.0):
             return costs
-        w = np.asarray(novelty, np.float64)[:, None]
+        w = self.motion_novelty(novelty)[:, None]
         still = motion_step_cost(self.k_plus_1, self.step_penalty, 0.0)[None, :]
         return [w * c + (1.0 - w) * np.minimum(c, still) for c in costs]
+
+    def motion_novelty(self, novelty: float | np.ndarray) -> np.ndarray:
+        """The novelty the motion prior reads: a frame below ``still_free_below`` repeats
+        the view outright (0), so standing still is as free as walking on."""
+        n = np.asarray(novelty, np.float64)
+        return np.where(n < self.still_free_below, 0.0, n)
 
     def with_(self, **changes: object) -> "FlowParams":
         """A copy with some fields changed (validated again)."""
