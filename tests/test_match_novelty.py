@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from conftest import dataset
+from intoer_app.capture.camera import frames
+from intoer_app.capture.replay import ImageFolderCamera
+from intoer_app.embed.embedder import Embedder
 from intoer_app.match import FlowParams, make_matcher
-from intoer_app.match.similarity import discount_evidence, novelty, novelty_weights, route_stats
+from intoer_app.route.store import route_statistics
+from intoer_app.match.similarity import discount_evidence, novelty, novelty_weights, route_stats, standing
 
 
 def unit(v):
@@ -123,3 +128,72 @@ def test_still_free_below_makes_a_near_repeat_an_outright_one_for_the_motion_pri
     near, outright = p.step_costs(np.array([0.3])), p.step_costs(np.array([0.0]))
     assert all(np.array_equal(a, b) for a, b in zip(near, outright))
     assert not all(np.array_equal(a, b) for a, b in zip(FlowParams().step_costs(np.array([0.3])), outright))
+
+
+def noisy(view, rng, k):
+    return unit(view + k * rng.normal(size=view.size))
+
+
+def test_standing_tells_a_camera_that_stands_from_one_whose_view_drifts():
+    """A standing camera's views differ by its noise alone, so the view two baselines
+    back differs no more than the one a baseline back; a camera moving over featureless
+    ground sees the same small change grow with time."""
+    rng = np.random.default_rng(7)
+    view, heading = rng.normal(size=256), rng.normal(size=256)
+    stand = [noisy(view, rng, 0.1) for _ in range(3)]
+    assert standing(stand[2], stand[1], stand[0], 1.2)
+    drift = [noisy(view + 0.15 * t * heading, rng, 0.05) for t in range(3)]
+    assert float(np.dot(drift[2], drift[1])) > 0.9  # a repeated view by novelty's measure
+    assert not standing(drift[2], drift[1], drift[0], 1.2)
+    assert not standing(stand[2], stand[1], stand[0], 0.0)  # off
+    assert not standing(stand[2], stand[1], None, 1.2)  # not two baselines of views yet
+
+
+def test_standing_drift_holds_a_real_stop_that_the_shipped_prior_walks_on_through():
+    """Gardens Point day_right on a day_left route, standing 12 frames at frame 40 (the
+    frame repeated with sensor noise, sigma 2 grey levels, as the honest stop walks do):
+    the shipped motion prior (``standing_drift`` off: its docstring says why) walks on
+    through the stop, 6 frames by its end; with ``standing_drift`` 1.2 the stop is held
+    where it is (ground truth: day_right frame i is day_left frame i, +-2)."""
+    gp = dataset("gardens_point_walking")
+    embedder = Embedder()
+    route_codes = [embedder.embed(f.image) for f in frames(ImageFolderCamera(gp / "day_left"))][:100]
+    route = embedder.decode(np.stack(route_codes))
+    images = [f.image for f in frames(ImageFolderCamera(gp / "day_right"))][:60]
+    rng = np.random.default_rng(0)
+    at, still = 40, 12
+    stop = [np.clip(images[at] + rng.normal(0, 2, images[at].shape), 0, 255).astype(np.uint8) for _ in range(still)]
+    walk = embedder.decode(np.stack([embedder.embed(im) for im in images[:at + 1] + stop + images[at + 1:]]))
+    mean, std = route_statistics(route)
+
+    def during(params):
+        matcher = make_matcher("online", route, mean, std, params, route_times=np.arange(100.0))
+        return [matcher.push(x, float(t)).route_index for t, x in enumerate(walk)][at:at + still + 1]
+
+    held, shipped = during(FlowParams(standing_drift=1.2)), during(FlowParams())
+    assert all(j is None or abs(j - at) <= 2 for j in held), held
+    assert sum(j is not None for j in held) >= still - 2, held
+    assert max(j for j in shipped if j is not None) >= at + 4, shipped
+
+
+def test_a_board_that_keeps_every_2nd_frame_does_not_make_a_moving_train_stand():
+    """Frames 2 s apart (a board that processes half of a 1 frame/s recording's rate):
+    the views one and two baselines back must be two different frames, else every
+    repeated-looking view of Nordland's snow passes for standing (25 of these 100
+    answers changed when both were the previous frame). Moving all along, the walk
+    gets the same answers with ``standing_drift`` as without."""
+    nordland = dataset("nordland_seqslam_64x32")
+    embedder = Embedder()
+
+    def codes(folder, part):
+        shots = list(frames(ImageFolderCamera(folder)))[part]
+        return embedder.decode(np.stack([embedder.embed(f.image) for f in shots]))
+
+    route, walk = codes(nordland / "summer", slice(200, 400)), codes(nordland / "winter", slice(200, 400, 2))
+    mean, std = route_statistics(route)
+
+    def answers(params):
+        matcher = make_matcher("online", route, mean, std, params, route_times=np.arange(200.0))
+        return [matcher.push(x, 2.0 * t).route_index for t, x in enumerate(walk)]
+
+    assert answers(FlowParams(standing_drift=1.2)) == answers(FlowParams())

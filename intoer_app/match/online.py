@@ -50,7 +50,7 @@ from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import RouteAxis, usual_spacing
 from intoer_app.match.route_entry import RouteEntry
-from intoer_app.match.similarity import RunningStandardizer, discount_evidence, novelty
+from intoer_app.match.similarity import RunningStandardizer, discount_evidence, novelty, standing
 from intoer_app.match.stream import BIG, COST, JUMP_H, Pointers, StreamState, advance, backtrace, expected_steps, first_row, step_costs
 
 VIEW_HISTORY = 64  # query views kept for the stand-still baseline (over 6 s at 10 frames/s)
@@ -212,20 +212,27 @@ class OnlineFlowMatcher:
         self._last_time: float | None = None
         self._bg: HiddenRow | None = None  # sparse: the hidden row of every column
 
-    def _view_before(self, timestamp: float) -> np.ndarray | None:
-        """The view to compare this frame with for "standing still": the newest one at
+    def _views_before(self, timestamp: float) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The views to compare this frame with for "standing still": the newest one at
         least ``still_baseline_s`` older (at 10 frames/s a walker's view changes little
-        from one frame to the next, over a second it does), or the previous frame when
-        the frames have no clock."""
+        from one frame to the next, over a second it does) and the newest one at least
+        a baseline older than that, or the previous two frames when the frames have no
+        clock."""
         if not self._views:
-            return None
-        t_last = self._views[-1][0]
-        if not timestamp > t_last:  # no clock: frame to frame
-            return self._views[-1][1]
+            return None, None
+        if not timestamp > self._views[-1][0]:  # no clock: frame to frame
+            return self._views[-1][1], self._views[-2][1] if len(self._views) > 1 else None
+        b = self.params.still_baseline_s
+        t1, before = self._view_at(timestamp - b)
+        # a baseline before that one (with frames two baselines apart, not the same one)
+        return before, None if t1 is None else self._view_at(t1 - b)[1]
+
+    def _view_at(self, t_max: float) -> tuple[float | None, np.ndarray | None]:
+        """The newest view at or before ``t_max``, and its time."""
         for t, z in reversed(self._views):
-            if t <= timestamp - self.params.still_baseline_s + 1e-9:
-                return z
-        return None
+            if t <= t_max + 1e-9:
+                return t, z
+        return None, None
 
     def _elapsed(self, timestamp: float) -> tuple[float, float]:
         """(dt, spacing) for the motion prior: the frames' own clock against the route's;
@@ -236,12 +243,13 @@ class OnlineFlowMatcher:
             return 1.0, 1.0
         return float(timestamp) - last, self._spacing
 
-    def _steps(self, dt: float, spacing: float, novelty_: float) -> np.ndarray:
+    def _steps(self, dt: float, spacing: float, novelty_: float, standing_: bool) -> np.ndarray:
         p, u = self.params, self._sub.u
         e = expected_steps(self._paces, dt, spacing / u)
         k_min = (p.k_plus_1 - 1) * u + 1
         still = 1.0 - float(p.motion_novelty(novelty_))
-        sc = step_costs(e, p.step_penalty / u, still, p.scale, max_step=max(k_min, MAX_STEP * u), stand=p.still_stand)
+        stand = 1.0 if standing_ else p.still_stand
+        sc = step_costs(e, p.step_penalty / u, still, p.scale, max_step=max(k_min, MAX_STEP * u), stand=stand)
         if sc.shape[1] < k_min:  # the last step's cost repeated (np.pad "edge", without its overhead)
             sc = np.concatenate([sc, np.repeat(sc[:, -1:], k_min - sc.shape[1], axis=1)], axis=1)
         return sc
@@ -277,10 +285,11 @@ class OnlineFlowMatcher:
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
         p = self.params
         z = self._std.push(check_query(desc, self.route.dim))
-        new = novelty(self._view_before(timestamp), z, p.still_cosine)
+        before, further = self._views_before(timestamp)
+        new = novelty(before, z, p.still_cosine)
         self._views.append((float(timestamp), z))
         dt, spacing = self._elapsed(timestamp)
-        sc = self._steps(dt, spacing, new)
+        sc = self._steps(dt, spacing, new, new < 1.0 and standing(z, before, further, p.standing_drift))
         if self._sparse:
             real, near = self._candidates(z, sc.shape[1])
         else:

@@ -72,7 +72,24 @@ class FlowParams:
         constant-pace Nordland pair fell F1 0.991 -> 0.914 (0.1: 0.954, 0.25: 0.931,
         0.5: 0.922), beyond the 0.01 the constant-pace table may lose. Kept at 0 until a
         rule tells a standing walker from a moving camera that sees little change.
-    ``still_free_below``: online and offline: a frame whose novelty is below this
+    ``standing_drift``: online: a frame that repeats its view comes from a camera
+        standing still when the view two ``still_baseline_s`` back differs from it at
+        most this many times as much as the view one baseline back
+        (``similarity.standing``: a standing camera's views differ by noise alone, a
+        moving one's drift); walking on then costs the stand-still prior, as
+        ``still_stand`` 1 does for every repeat. 0 = never. Tried at 1.2 on 2026-12-15
+        (set before measuring: twice the time, at most a fifth more change; the tuning
+        set's stop frames lie at 0.91-1.05, 5th-95th percentile) against the rule
+        ``still_free_below`` had: the day stop walk P 0.901 / R 0.844 -> 0.996 / 0.979,
+        every other tuning walk the same; report-only, every stop walk rose (night F1
+        0.789 -> 0.956, corridor 0.715 -> 0.763, Nordland 0.804 -> 0.926) and all 64
+        walks' position claims 896/959 -> 908/963 right. But the constant-pace Nordland
+        pair fell F1 0.991 -> 0.970 (its first-third pair 0.955 -> 0.954): 67 of its
+        101 changed answers lie in the dark stretch after its too-dark start (frames
+        131-197), where the view is noise whether the train moves or not, so it ships
+        off. Telling standing from moving in the dark wants another sensor (the OAK-D's
+        IMU), not the view.
+ a frame whose novelty is below this
         repeats the view outright for the motion prior (novelty 0: standing still as free
         as walking on; its evidence still counts its novelty). 0 = off. Tried at 0.5
         (the cue policy's ``repeat_novelty``) on 2026-12-15 against a rule set before
@@ -243,6 +260,8 @@ class FlowParams:
                                       lo=0, hi=3600)
     still_stand: float = setting(0.0, "how much a repeated view charges walking on (0 free, 1 stand-still)",
                                  lo=0, hi=1)
+    standing_drift: float = setting(0.0, "a repeated view is standing still when the view two baselines back "
+                                    "differs at most this many times the one back (0 = never)", lo=0, hi=100)
     still_free_below: float = setting(0.0, "a frame bringing less new evidence than this repeats the view: "
                                       "standing still is free", lo=0, hi=1)
     c_kappa: float = setting(KAPPA, 'c "auto": spreads of far-frame cosines a match must beat',

@@ -135,6 +135,19 @@ def novelty(prev_z: np.ndarray | None, z: np.ndarray, still_cosine: float) -> fl
     return float(np.clip((1.0 - cos) / (1.0 - still_cosine), 0.0, 1.0))
 
 
+def standing(z: np.ndarray, before: np.ndarray | None, further: np.ndarray | None, drift: float) -> bool:
+    """Does a frame that repeats its view come from a camera standing still? The view a
+    baseline before (``before``) and two baselines before (``further``) both differ
+    from this one only by the camera's noise when it stands, so the older one differs
+    no more (up to ``drift`` times as much); a camera moving over featureless ground,
+    or through the dark, sees its view drift: twice the time, more change. A standing
+    camera's repeats then hold the walker where they are, while a moving one's stay
+    free to walk on (``FlowParams.standing_drift``)."""
+    if before is None or further is None or drift <= 0.0:
+        return False
+    return 1.0 - float(np.dot(further, z)) <= drift * (1.0 - float(np.dot(before, z)))
+
+
 def novelty_weights(query_z: np.ndarray, still_cosine: float) -> np.ndarray:
     """``novelty`` of every frame of a standardized query sequence (T,)."""
     prev = [None] + list(query_z[:-1])
