@@ -119,17 +119,6 @@ def test_per_row_motion_prior_gives_the_same_optimum_in_dp_and_ortools():
         assert dp.cost == ot.cost
 
 
-def test_still_free_below_makes_a_near_repeat_an_outright_one_for_the_motion_prior():
-    """``FlowParams.still_free_below`` (off by default: docs say why): below it a frame's
-    novelty reads as 0 for the motion prior, in the online and the offline matcher."""
-    p = FlowParams(still_free_below=0.5)
-    assert list(p.motion_novelty(np.array([0.05, 0.3, 0.5, 1.0]))) == [0.0, 0.0, 0.5, 1.0]
-    assert list(FlowParams().motion_novelty(np.array([0.05, 1.0]))) == [0.05, 1.0]
-    near, outright = p.step_costs(np.array([0.3])), p.step_costs(np.array([0.0]))
-    assert all(np.array_equal(a, b) for a, b in zip(near, outright))
-    assert not all(np.array_equal(a, b) for a, b in zip(FlowParams().step_costs(np.array([0.3])), outright))
-
-
 def noisy(view, rng, k):
     return unit(view + k * rng.normal(size=view.size))
 

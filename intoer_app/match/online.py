@@ -247,9 +247,9 @@ class OnlineFlowMatcher:
         p, u = self.params, self._sub.u
         e = expected_steps(self._paces, dt, spacing / u)
         k_min = (p.k_plus_1 - 1) * u + 1
-        still = 1.0 - float(p.motion_novelty(novelty_))
         stand = 1.0 if standing_ else p.still_stand
-        sc = step_costs(e, p.step_penalty / u, still, p.scale, max_step=max(k_min, MAX_STEP * u), stand=stand)
+        sc = step_costs(e, p.step_penalty / u, 1.0 - novelty_, p.scale, max_step=max(k_min, MAX_STEP * u),
+                        stand=stand)
         if sc.shape[1] < k_min:  # the last step's cost repeated (np.pad "edge", without its overhead)
             sc = np.concatenate([sc, np.repeat(sc[:, -1:], k_min - sc.shape[1], axis=1)], axis=1)
         return sc

@@ -79,27 +79,17 @@ class FlowParams:
         moving one's drift); walking on then costs the stand-still prior, as
         ``still_stand`` 1 does for every repeat. 0 = never. Tried at 1.2 on 2026-12-15
         (set before measuring: twice the time, at most a fifth more change; the tuning
-        set's stop frames lie at 0.91-1.05, 5th-95th percentile) against the rule
-        ``still_free_below`` had: the day stop walk P 0.901 / R 0.844 -> 0.996 / 0.979,
-        every other tuning walk the same; report-only, every stop walk rose (night F1
-        0.789 -> 0.956, corridor 0.715 -> 0.763, Nordland 0.804 -> 0.926) and all 64
-        walks' position claims 896/959 -> 908/963 right. But the constant-pace Nordland
-        pair fell F1 0.991 -> 0.970 (its first-third pair 0.955 -> 0.954): 67 of its
-        101 changed answers lie in the dark stretch after its too-dark start (frames
-        131-197), where the view is noise whether the train moves or not, so it ships
-        off. Telling standing from moving in the dark wants another sensor (the OAK-D's
-        IMU), not the view.
- a frame whose novelty is below this
-        repeats the view outright for the motion prior (novelty 0: standing still as free
-        as walking on; its evidence still counts its novelty). 0 = off. Tried at 0.5
-        (the cue policy's ``repeat_novelty``) on 2026-12-15 against a rule set before
-        measuring (ship if no tuning walk gets worse and no pair of docs/accuracy.md
-        loses more than 0.01 F1): the day stop walk rose P 0.901 / R 0.844 -> 0.981 /
-        0.882 (a stop's frames with sensor noise bring 0.05, so standing was charged a
-        little and walking on was not), no other tuning walk changed, but the
-        constant-pace Nordland pair fell F1 0.991 -> 0.932 (its first-third pair 0.955
-        -> 0.901): a train on a featureless stretch repeats its view too, and with
-        standing as free as moving, ties go to standing. Kept at 0.
+        set's stop frames lie at 0.91-1.05, 5th-95th percentile) against a rule set
+        before measuring (ship if no tuning walk gets worse and no pair of
+        docs/accuracy.md loses more than 0.01 F1): the day stop walk P 0.901 / R 0.844
+        -> 0.996 / 0.979, every other tuning walk the same; report-only, every stop walk
+        rose (night F1 0.789 -> 0.956, corridor 0.715 -> 0.763, Nordland 0.804 ->
+        0.926) and all 64 walks' position claims 896/959 -> 908/963 right. But the
+        constant-pace Nordland pair fell F1 0.991 -> 0.970 (its first-third pair 0.955
+        -> 0.954): 67 of its 101 changed answers lie in the dark stretch after its
+        too-dark start (frames 131-197), where the view is noise whether the train moves
+        or not, so it ships off. Telling standing from moving in the dark wants another
+        sensor (the OAK-D's IMU), not the view.
     ``paces``: the walk's pace relative to the recording (route seconds per walk
         second) is unknown -- a blind pedestrian with a cane usually walks slower than
         the helper who recorded the route, and speeds up and slows down -- so the online
@@ -262,8 +252,6 @@ class FlowParams:
                                  lo=0, hi=1)
     standing_drift: float = setting(0.0, "a repeated view is standing still when the view two baselines back "
                                     "differs at most this many times the one back (0 = never)", lo=0, hi=100)
-    still_free_below: float = setting(0.0, "a frame bringing less new evidence than this repeats the view: "
-                                      "standing still is free", lo=0, hi=1)
     c_kappa: float = setting(KAPPA, 'c "auto": spreads of far-frame cosines a match must beat',
                              lo=0, lo_open=True, hi=100)
     gap_factor: float = setting(GAP_FACTOR, "fill_gaps: a step this many usual spacings long has frames missing",
@@ -295,15 +283,9 @@ class FlowParams:
         costs = [motion_step_cost(self.k_plus_1, self.step_penalty, v) for v in self.paces]
         if novelty is None or np.all(np.asarray(novelty) >= 1.0):
             return costs
-        w = self.motion_novelty(novelty)[:, None]
+        w = np.asarray(novelty, np.float64)[:, None]
         still = motion_step_cost(self.k_plus_1, self.step_penalty, 0.0)[None, :]
         return [w * c + (1.0 - w) * np.minimum(c, still) for c in costs]
-
-    def motion_novelty(self, novelty: float | np.ndarray) -> np.ndarray:
-        """The novelty the motion prior reads: a frame below ``still_free_below`` repeats
-        the view outright (0), so standing still is as free as walking on."""
-        n = np.asarray(novelty, np.float64)
-        return np.where(n < self.still_free_below, 0.0, n)
 
     def with_(self, **changes: object) -> "FlowParams":
         """A copy with some fields changed (validated again)."""
