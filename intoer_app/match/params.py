@@ -132,7 +132,15 @@ class FlowParams:
         study (d)); not measured again for the offline matcher.
     ``pace_cost``: online: cost per walk second of a track at a pace other than the
         recording's (0.025: what the sliding window of 30 frames charged per frame
-        before, kept; not tuned).
+        before, kept). Swept on the tuning set on 2026-12-15 (matcher F1 of the 13
+        non-stop day walks; 0 / 0.005 / 0.01 / 0.015 / 0.02 / 0.025 / 0.05: mean 0.872 /
+        0.902 / 0.910 / 0.913 / 0.911 / 0.905 / 0.882). 0.015 raised pace_1.5 0.925 ->
+        0.970 and pace_var 0.508 -> 0.571 and changed no other day walk's F1 nor any
+        pair of docs/accuracy.md, but it failed the rule set before the run (no tuning
+        walk worse on any figure of the honest table): with other paces cheaper the
+        first fix comes about 2 frames later, so 7 of the 16 day walks state one
+        position fewer (a first "where am I?" answered "Position uncertain.";
+        detour_a's claims 18/22 -> 17/21 right). Kept at 0.025.
     ``pace_switch_cost``: online: a track that changes pace by dv pays
         ``pace_switch_cost * dv`` (1.5 kept from the sliding window; 0.2 and 0.5 were
         tried on the tuning set and lost 0.05-0.25 F1 on constant paces for at most
