@@ -140,7 +140,9 @@ class FlowParams:
         walk worse on any figure of the honest table): with other paces cheaper the
         first fix comes about 2 frames later, so 7 of the 16 day walks state one
         position fewer (a first "where am I?" answered "Position uncertain.";
-        detour_a's claims 18/22 -> 17/21 right). Kept at 0.025.
+        detour_a's claims 18/22 -> 17/21 right). Kept at 0.025. Measured after that
+        decision (docs/honest_walks.md, so those walks can no longer judge it): the
+        report-only night walks at other paces rose from F1 0.04-0.30 to 0.82-0.89.
     ``pace_switch_cost``: online: a track that changes pace by dv pays
         ``pace_switch_cost * dv`` (1.5 kept from the sliding window; 0.2 and 0.5 were
         tried on the tuning set and lost 0.05-0.25 F1 on constant paces for at most
