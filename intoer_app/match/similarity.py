@@ -139,10 +139,11 @@ def standing(z: np.ndarray, before: np.ndarray | None, further: np.ndarray | Non
     """Does a frame that repeats its view come from a camera standing still? The view a
     baseline before (``before``) and two baselines before (``further``) both differ
     from this one only by the camera's noise when it stands, so the older one differs
-    no more (up to ``drift`` times as much); a camera moving over featureless ground,
-    or through the dark, sees its view drift: twice the time, more change. A standing
-    camera's repeats then hold the walker where they are, while a moving one's stay
-    free to walk on (``FlowParams.standing_drift``)."""
+    no more (up to ``drift`` times as much); a camera moving over featureless ground
+    sees its view drift: twice the time, more change. A standing camera's repeats then
+    hold the walker where they are, while a moving one's stay free to walk on
+    (``FlowParams.standing_drift``). In the dark the view is mostly noise whether the
+    camera moves or not, and the test cannot tell: why that setting ships off."""
     if before is None or further is None or drift <= 0.0:
         return False
     return 1.0 - float(np.dot(further, z)) <= drift * (1.0 - float(np.dot(before, z)))
