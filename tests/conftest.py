@@ -18,6 +18,21 @@ def dataset(*parts: str) -> Path:
     return path
 
 
+def folder_images(folder: Path, part: slice = slice(None)) -> list:
+    """``part`` of a folder's images, as the product's folder camera reads them."""
+    from intoer_app.capture.camera import frames
+    from intoer_app.capture.replay import ImageFolderCamera
+
+    return [f.image for f in list(frames(ImageFolderCamera(folder)))[part]]
+
+
+def embedded(embedder, images: list):
+    """The images' descriptors, embedded and decoded as the matcher gets them."""
+    import numpy as np
+
+    return embedder.decode(np.stack([embedder.embed(im) for im in images]))
+
+
 def first_frames(src: Path, dst: Path, n: int) -> Path:
     """A folder ``dst`` of links to the first ``n`` images of ``src`` (a shorter real walk
     without copying dataset images)."""

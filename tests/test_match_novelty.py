@@ -4,9 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from conftest import dataset
-from intoer_app.capture.camera import frames
-from intoer_app.capture.replay import ImageFolderCamera
+from conftest import dataset, embedded, folder_images
 from intoer_app.embed.embedder import Embedder
 from intoer_app.match import FlowParams, make_matcher
 from intoer_app.route.store import route_statistics
@@ -146,13 +144,12 @@ def test_standing_drift_holds_a_real_stop_that_the_shipped_prior_walks_on_throug
     where it is (ground truth: day_right frame i is day_left frame i, +-2)."""
     gp = dataset("gardens_point_walking")
     embedder = Embedder()
-    route_codes = [embedder.embed(f.image) for f in frames(ImageFolderCamera(gp / "day_left"))][:100]
-    route = embedder.decode(np.stack(route_codes))
-    images = [f.image for f in frames(ImageFolderCamera(gp / "day_right"))][:60]
+    route = embedded(embedder, folder_images(gp / "day_left", slice(100)))
+    images = folder_images(gp / "day_right", slice(60))
     rng = np.random.default_rng(0)
     at, still = 40, 12
     stop = [np.clip(images[at] + rng.normal(0, 2, images[at].shape), 0, 255).astype(np.uint8) for _ in range(still)]
-    walk = embedder.decode(np.stack([embedder.embed(im) for im in images[:at + 1] + stop + images[at + 1:]]))
+    walk = embedded(embedder, images[:at + 1] + stop + images[at + 1:])
     mean, std = route_statistics(route)
 
     def during(params):
@@ -173,12 +170,8 @@ def test_a_board_that_keeps_every_2nd_frame_does_not_make_a_moving_train_stand()
     gets the same answers with ``standing_drift`` as without."""
     nordland = dataset("nordland_seqslam_64x32")
     embedder = Embedder()
-
-    def codes(folder, part):
-        shots = list(frames(ImageFolderCamera(folder)))[part]
-        return embedder.decode(np.stack([embedder.embed(f.image) for f in shots]))
-
-    route, walk = codes(nordland / "summer", slice(200, 400)), codes(nordland / "winter", slice(200, 400, 2))
+    route = embedded(embedder, folder_images(nordland / "summer", slice(200, 400)))
+    walk = embedded(embedder, folder_images(nordland / "winter", slice(200, 400, 2)))
     mean, std = route_statistics(route)
 
     def answers(params):

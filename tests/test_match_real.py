@@ -4,17 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from conftest import dataset
-from intoer_app.capture.camera import frames
-from intoer_app.capture.replay import ImageFolderCamera
+from conftest import dataset, embedded, folder_images
 from intoer_app.embed.embedder import Embedder
 from intoer_app.match import FlowParams, make_matcher
 from intoer_app.route.store import route_statistics
 
 
 def _descs(embedder: Embedder, folder, limit=None) -> np.ndarray:
-    codes = [embedder.embed(f.image) for f in frames(ImageFolderCamera(folder))][:limit]
-    return embedder.decode(np.stack(codes))
+    return embedded(embedder, folder_images(folder, slice(limit)))
 
 
 def test_online_prefix_of_real_traverse_push_equals_run():
