@@ -241,6 +241,14 @@ CLONES void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at, int
 
 static inline int32_t wrap_add(int32_t a, int32_t b) { return (int32_t)((uint32_t)a + (uint32_t)b); }
 
+/* the piece holding column c, searched on from piece `from` (columns asked in order) */
+static inline int64_t piece_of(const int64_t *starts, int64_t S, int64_t from, int64_t c)
+{
+    while (from + 1 < S && starts[from + 1] <= c)
+        from++;
+    return from;
+}
+
 /* equal neighbouring pieces joined (HiddenRow._merged), in place; returns the count */
 static int64_t join_equal(int P, int64_t X, int64_t *x, int32_t *v, int64_t stride)
 {
@@ -289,8 +297,8 @@ CLONES int64_t intoer_hidden_step(int P, int64_t S, const int64_t *starts, const
     int64_t lo = 0, hi = 0;
     for (int64_t i = 0; i < X; i++) {
         const int64_t from = xo[i] - (k - 1) > 0 ? xo[i] - (k - 1) : 0;
-        while (lo + 1 < S && starts[lo + 1] <= from) lo++;
-        while (hi + 1 < S && starts[hi + 1] <= xo[i]) hi++;
+        lo = piece_of(starts, S, lo, from);
+        hi = piece_of(starts, S, hi, xo[i]);
         for (int p = 0; p < P; p++) {
             const int32_t *row = values + (int64_t)p * S;
             int32_t mn = row[lo];
@@ -337,7 +345,7 @@ int64_t intoer_hidden_lowered(int P, int64_t S, const int64_t *starts, const int
     for (int64_t i = 0; i < C; i++) {
         if (cols[i] < 0 || (where && !where[i]))
             continue;
-        while (pc + 1 < S && starts[pc + 1] <= cols[i]) pc++;
+        pc = piece_of(starts, S, pc, cols[i]);
         int lower = 0;
         for (int p = 0; p < P && !lower; p++)
             lower = vals[p * C + i] < values[p * S + pc];
@@ -374,7 +382,7 @@ int64_t intoer_hidden_fold(int P, int64_t S, const int64_t *starts, const int32_
     }
     int64_t piece = 0, t = 0;
     for (int64_t i = 0; i < X; i++) {
-        while (piece + 1 < S && starts[piece + 1] <= xo[i]) piece++;
+        piece = piece_of(starts, S, piece, xo[i]);
         for (int p = 0; p < P; p++)
             vo[p * ostride + i] = values[p * S + piece];
         while (t < L && cols[lowered[t]] < xo[i]) t++;
@@ -397,7 +405,7 @@ void intoer_hidden_offer(int P, int64_t S, const int64_t *starts, const int32_t 
     for (int64_t i = 0; i < L; i++) {
         const int blocker = cols[i] < 0;
         if (!blocker)
-            while (piece + 1 < S && starts[piece + 1] <= cols[i]) piece++;
+            piece = piece_of(starts, S, piece, cols[i]);
         for (int p = 0; p < P; p++) {
             const int32_t hb = blocker ? BIG : values[p * S + piece];
             if (hb < h[p * L + i]) {
@@ -426,7 +434,7 @@ void intoer_gather(int P, int64_t L, const int64_t *real, int64_t S, const int64
             held[i] = 0;
             continue;
         }
-        while (piece + 1 < S && starts[piece + 1] <= c) piece++;
+        piece = piece_of(starts, S, piece, c);
         while (t < H && have[t] < c) t++;
         const int found = t < H && have[t] == c;
         for (int p = 0; p < P; p++) {
