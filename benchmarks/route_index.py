@@ -10,7 +10,9 @@ same 128 principal-axis projections of the standardized route that the route fil
 stores (``match/route_vectors.RouteIndex``), one thread each:
 
 - ``pca-exact`` (shipped): every route frame's inner product with the projected query,
-  N x 128 floats a frame (``RouteVectors.nearest``);
+  N x 128 values a frame, held in 8 bits (the query in 16) and searched in one compiled
+  pass that keeps the top 20 (``RouteVectors.nearest``; before 2026-12-15 floats and
+  numpy: N x 128 floats and an argpartition);
 - ``faiss-hnsw`` (M 32, efSearch 64), ``faiss-ivf`` (sqrt(N) lists, 8 probed) and
   ``hnswlib`` (M 16, ef 64), where installed (``pip install faiss-cpu hnswlib``: they
   are not dependencies of intoer, and are skipped, saying so, when missing).
@@ -49,7 +51,7 @@ TOP_EXACT, TOP_INDEX = 5, 20
 def _pca_exact(rv: RouteVectors):
     def search(zq: np.ndarray) -> np.ndarray:
         return rv.nearest(zq, TOP_INDEX)
-    return search, 0.0, rv.index.nbytes
+    return search, 0.0, rv.index_bytes
 
 
 def _faiss(rv: RouteVectors, kind: str):

@@ -9,6 +9,7 @@ import pytest
 
 from intoer_app.match import kernel, stream
 from intoer_app.match.hidden_row import HiddenRow
+from intoer_app.match.route_vectors import _float_dots, _top
 
 needs_kernel = pytest.mark.skipif(not kernel.available(), reason="the compiled step was not built "
                                   "(no C compiler at install, or INTOER_KERNEL=numpy)")
@@ -59,19 +60,45 @@ def test_compiled_step_refuses_what_it_cannot_hold():
 
 
 @needs_kernel
-def test_compiled_dot_product_of_codes_equals_numpy_and_checks_its_rows():
+def test_compiled_dot_product_of_codes_is_the_exact_integer_sum_and_checks_its_rows():
     rng = np.random.default_rng(3)
-    rows = rng.integers(0, 256, (50, 8200)).astype(np.uint8)  # not a multiple of its 64 lanes
-    w = rng.standard_normal(8200).astype(np.float32)
-    want = rows.astype(np.float64) @ w.astype(np.float64)
-    np.testing.assert_allclose(kernel.dot_u8(rows, None, w), want, rtol=1e-5, atol=1e-2)
+    rows = rng.integers(0, 256, (50, 8200)).astype(np.uint8)  # not a multiple of its blocks
+    w = rng.integers(-32767, 32768, 8200).astype(np.int16)
+    rows[0], w[:4096] = 255, -32767  # the largest sums a block may hold stay exact
+    want = rows.astype(object) @ w.astype(object)  # Python integers: no rounding, no overflow
+    assert np.array_equal(kernel.dot_u8(rows, None, w), want.astype(np.int64))
+    np.testing.assert_allclose(_float_dots(rows, None, w), want.astype(np.float64), rtol=1e-6)  # numpy's
     at = np.array([49, 0, 7, 7])
-    np.testing.assert_allclose(kernel.dot_u8(rows, at, w), want[at], rtol=1e-5, atol=1e-2)
+    assert np.array_equal(kernel.dot_u8(rows, at, w), want[at].astype(np.int64))
     assert kernel.dot_u8(rows, np.zeros(0, np.int64), w).shape == (0,)
     with pytest.raises(IndexError, match="outside the route"):
         kernel.dot_u8(rows, np.array([50]), w)
     with pytest.raises(ValueError, match="shapes"):
         kernel.dot_u8(rows, None, w[:-1])
+
+
+@needs_kernel
+def test_compiled_index_search_keeps_the_numpy_ranking_ties_included():
+    rng = np.random.default_rng(4)
+    index = rng.integers(-127, 128, (3000, 128)).astype(np.int8)
+    w = rng.integers(-32767, 32768, 128).astype(np.int16)
+    index[[40, 900, 2999, 7]] = index[1234]  # five equal best rows: the earlier ones win
+    w_big = np.where(index[1234] >= 0, 32767, -32767).astype(np.int16)
+    for q in (w, w_big):
+        sums = index.astype(np.int64) @ q.astype(np.int64)
+        assert np.array_equal(kernel.dot_i8(index, q), sums)
+        for k in (1, 3, 20):
+            want = np.sort(np.argsort(-sums, kind="stable")[:k])
+            assert np.array_equal(kernel.top_i8(index, q, k), want)
+    assert np.array_equal(kernel.top_i8(index, w_big, 3), [7, 40, 900])
+    assert np.array_equal(kernel.top_i8(index[:5], w, 20), np.arange(5))  # k above the route's length
+    assert kernel.top_i8(index, w, 0).shape == (0,)
+    for _ in range(50):  # numpy's search (without the compiled loops) keeps the same rows
+        small = rng.integers(-2, 3, (int(rng.integers(1, 300)), 4)).astype(np.int8)  # ties everywhere
+        q = rng.integers(-2, 3, 4).astype(np.int16)
+        k = int(rng.integers(0, 25))
+        sums = small.astype(np.int64) @ q.astype(np.int64)
+        assert np.array_equal(_top(sums.astype(np.float32), k), kernel.top_i8(small, q, k))
 
 
 def _random_row(rng, n_p, n, hi):

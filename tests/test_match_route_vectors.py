@@ -51,7 +51,7 @@ def test_cosines_from_codes_equal_the_decoded_float_route(embedder, compiled, mo
     assert far_cosine_spread_vectors(rv) == pytest.approx(far_cosine_spread(z), abs=1e-5)
 
 
-def test_the_index_is_stored_when_the_route_finishes_and_used_as_is(tmp_path, embedder):
+def test_the_index_is_stored_when_the_route_finishes_and_used_as_is(tmp_path, embedder, monkeypatch):
     codes = _codes(80, embedder.dim, seed=1)
     path = tmp_path / "r.sqlite"
     w = RouteWriter(path, manifest_sha256=embedder.manifest_sha256, dim=embedder.dim)
@@ -65,8 +65,11 @@ def test_the_index_is_stored_when_the_route_finishes_and_used_as_is(tmp_path, em
     # the same index up to the signs of the axes (SVD): the same approximate cosines
     assert np.allclose(route.index.proj @ route.index.proj.T, fresh.index @ fresh.index.T, atol=1e-4)
     assert route.index.spread == pytest.approx(fresh.spread, abs=1e-4)
+    monkeypatch.setattr(RouteVectors, "_principal_axes", lambda self: pytest.fail("recomputed"))
     stored = RouteVectors(codes, route.mean, route.std, embedder.code_map(), route.index)
-    assert stored.index is route.index.proj  # nothing recomputed
+    assert np.allclose(stored.index, route.index.proj, rtol=1e-6, atol=0)  # held in 8 bits, as stored
+    q = fresh.z(np.array([33]))[0]
+    assert np.array_equal(stored.nearest(q, 5), np.sort(fresh.nearest(q, 5)))
 
 
 def test_online_matcher_on_codes_answers_as_on_decoded_floats(embedder):

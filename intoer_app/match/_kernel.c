@@ -207,30 +207,103 @@ CLONES int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t *h,
     return 0;
 }
 
-/* out[i] = sum_k rows[at[i]][k] * w[k] for uint8 rows of D values (at = 0: rows 0 ..
- * count - 1): the route's 8-bit codes against a per-query vector (route_vectors.cos),
- * read once, never converted to a float copy. 64 partial sums, so the loop vectorizes
- * without reordering a single sum and keeps eight 8-lane (or sixteen 4-lane) sums in
- * flight: with 16 it ran 4 lanes wide at 2.2 GB/s over a one-hour route's codes, with 64
- * at 5 GB/s (memory gives 17), and the 10k route's frames went 5.4 -> 3.7 ms under
- * cProfile. The total differs from a BLAS float32 sum in the last bits. */
-CLONES void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at, int64_t count,
-                   const float *w, float *out)
-{
-    for (int64_t i = 0; i < count; i++) {
-        const uint8_t *restrict r = rows + (at ? at[i] : i) * D;
-        float acc[64] = {0}; /* lane l sums the values at k + l */
-        int64_t k = 0;
-        for (; k + 64 <= D; k += 64)
-            for (int l = 0; l < 64; l++)
-                acc[l] += (float)r[k + l] * w[k + l];
-        float total = 0.0f;
-        for (int l = 0; l < 64; l++)
-            total += acc[l];
-        for (; k < D; k++)
-            total += (float)r[k] * w[k];
-        out[i] = total;
+/* ---- integer dot products: the route's codes and its index against a query ----
+ * The query side is quantized to int16 by the caller (route_vectors.quantize16), so
+ * every sum here is an exact integer: the numpy path computes the same integers (float64
+ * sums of integers below 2^53 are exact in any order), and the two agree to the bit.
+ * With |w| <= 32767, 256 products of a uint8 (or int8) value fit an int32 (256 x 255 x
+ * 32767 < 2^31), so each block of 256 is summed in 32 bits, where the compiler uses the
+ * CPU's multiply-add of 16-bit pairs (AVX2 vpmaddwd: 16 values an instruction), and the
+ * blocks in 64. Against the float sums this replaced (8-bit codes converted to float,
+ * 64 partial sums): 1,500 rows of 8192 codes 1.2 -> 0.68 ms, 200 rows 0.15 -> 0.06 ms. */
+#define DOT_BLOCK 256
+/* `next` (or 0): the row read after this one, asked of memory block by block while this
+ * one is summed. The route's rows a frame needs are scattered over its codes, and the
+ * CPU's own prefetcher stops at each 4 KB page: 458 scattered rows of 8192 codes 0.19 ->
+ * 0.16 ms, 1,500 rows 0.64 -> 0.56 ms. */
+#define DOT_OF(name, T)                                                                  \
+    INLINE int64_t name(const T *restrict x, const int16_t *restrict w, int64_t D,    \
+                        const T *next)                                                \
+    {                                                                                 \
+        int64_t total = 0;                                                            \
+        for (int64_t k0 = 0; k0 < D; k0 += DOT_BLOCK) {                               \
+            int64_t k1 = k0 + DOT_BLOCK < D ? k0 + DOT_BLOCK : D;                     \
+            if (next)                                                                 \
+                for (int64_t l = k0; l < k1; l += 64)                                 \
+                    __builtin_prefetch(next + l);                                     \
+            int32_t acc = 0;                                                          \
+            for (int64_t k = k0; k < k1; k++)                                         \
+                acc += (int32_t)x[k] * (int32_t)w[k];                                 \
+            total += acc;                                                             \
+        }                                                                             \
+        return total;                                                                 \
     }
+DOT_OF(dot_u8, uint8_t)
+DOT_OF(dot_i8, int8_t)
+
+/* out[i] = rows[at[i]] . w for uint8 rows of D values (at = 0: rows 0 .. count - 1): the
+ * route's 8-bit codes against the query (route_vectors.cos), read once, never converted
+ * to a float copy. */
+CLONES void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at, int64_t count,
+                          const int16_t *w, int64_t *out)
+{
+    for (int64_t i = 0; i < count; i++)
+        out[i] = dot_u8(rows + (at ? at[i] : i) * D, w, D,
+                        at && i + 1 < count ? rows + at[i + 1] * D : 0);
+}
+
+/* out[i] = rows[i] . w for count int8 rows of D values (the route's principal axes,
+ * transposed, against the query: route_vectors.project) */
+CLONES void intoer_dot_i8(const int8_t *rows, int64_t D, int64_t count, const int16_t *w, int64_t *out)
+{
+    for (int64_t i = 0; i < count; i++)
+        out[i] = dot_i8(rows + i * D, w, D, 0);
+}
+
+/* the kept entry that goes first when a better row comes: the lowest sum, and of equal
+ * sums the later row (so the kept set is the first k rows by sum descending, then row
+ * ascending: numpy's stable argsort of -sums) */
+static int64_t worst_of(const int64_t *idx, const int64_t *val, int64_t k)
+{
+    int64_t w = 0;
+    for (int64_t q = 1; q < k; q++)
+        if (val[q] < val[w] || (val[q] == val[w] && idx[q] > idx[w]))
+            w = q;
+    return w;
+}
+
+/* The k rows (of n int8 rows of D values: the route's index) whose dot product with w is
+ * largest, in best[] in ascending row order; returns how many (min(k, n)). One pass over
+ * the index, no array of n sums: route_vectors.nearest. */
+CLONES int64_t intoer_top_i8(const int8_t *rows, int64_t n, int64_t D, const int16_t *w, int64_t k,
+                             int64_t *best, int64_t *val)
+{
+    int64_t have = 0, worst = 0;
+    if (k <= 0)
+        return 0;
+    for (int64_t i = 0; i < n; i++) {
+        int64_t v = dot_i8(rows + i * D, w, D, 0);
+        if (have < k) {
+            best[have] = i;
+            val[have++] = v;
+            if (have == k)
+                worst = worst_of(best, val, k);
+        } else if (v > val[worst]) {  /* a later row never wins a tie */
+            best[worst] = i;
+            val[worst] = v;
+            worst = worst_of(best, val, k);
+        }
+    }
+    for (int64_t a = 1; a < have; a++) {  /* insertion sort by row: k is small */
+        int64_t x = best[a], y = val[a], b = a - 1;
+        for (; b >= 0 && best[b] > x; b--) {
+            best[b + 1] = best[b];
+            val[b + 1] = val[b];
+        }
+        best[b + 1] = x;
+        val[b + 1] = y;
+    }
+    return have;
 }
 
 /* ---- the off-route row of every column as pieces (match/hidden_row.py) ----

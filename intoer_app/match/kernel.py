@@ -11,9 +11,9 @@ tie-breaking in one pass each, so the answers are the numpy ones
   (``hidden_row.HiddenRow``), merges of sorted breakpoints;
 - ``gather``: the previous row laid out on the new step's columns
   (``online.OnlineFlowMatcher._gather``);
-- ``dot_u8``: the route's 8-bit codes against a query vector
-  (``route_vectors.RouteVectors.cos``), read once where numpy makes a float copy first;
-  its float sums differ from BLAS's in the last bits.
+- ``dot_u8``, ``dot_i8``, ``top_i8``: the route's 8-bit codes, its principal axes and its
+  index against a query quantized to 16 bits (``route_vectors``), read once where numpy
+  makes a float copy first; exact integer sums, so numpy's (float64) are the same.
 
 ``pip install`` builds the library where a C compiler is (``setup.py``: optional, so an
 install without one still succeeds and runs numpy); ``INTOER_KERNEL=numpy`` turns it off.
@@ -32,6 +32,8 @@ _P, _INT, _I64, _C32 = ctypes.c_void_p, ctypes.c_int, ctypes.c_int64, ctypes.c_i
 _SIGNATURES = {  # C function: (return type, argument types), as _kernel.c declares them
     "intoer_step_columns": (_INT, [_INT, _I64, _INT, _P, _P, _P, _P, _P, _C32, _P, _P, _P, _P, _P, _P, _P]),
     "intoer_dot_u8": (None, [_P, _I64, _P, _I64, _P, _P]),
+    "intoer_dot_i8": (None, [_P, _I64, _I64, _P, _P]),
+    "intoer_top_i8": (_I64, [_P, _I64, _I64, _P, _I64, _P, _P]),
     "intoer_hidden_step": (_I64, [_INT, _I64, _P, _P, _I64, _I64, _P, _INT, _C32, _P, _P, _P, _I64]),
     "intoer_hidden_lowered": (_I64, [_INT, _I64, _P, _P, _I64, _P, _P, _P, _P]),
     "intoer_hidden_fold": (_I64, [_INT, _I64, _P, _P, _I64, _I64, _P, _P, _I64, _P, _P, _P, _I64]),
@@ -97,19 +99,45 @@ def step_columns(m0: np.ndarray, h0: np.ndarray, d: np.ndarray, c: np.ndarray, s
     return m, h, s_m, s_h, flags, paces
 
 
-def dot_u8(rows: np.ndarray, at: np.ndarray | None, w: np.ndarray) -> np.ndarray:
-    """``rows[at].astype(float32) @ w`` for (N, D) uint8 ``rows`` (``at`` None: all rows)."""
-    rows = np.ascontiguousarray(rows, np.uint8)
-    w = np.ascontiguousarray(w, np.float32)
-    if rows.ndim != 2 or w.shape != (rows.shape[1],):
+def _query16(w: np.ndarray, d: int) -> np.ndarray:
+    w = np.ascontiguousarray(w, np.int16)
+    if w.shape != (d,):
         raise ValueError("compiled dot: the rows' and the vector's shapes do not agree")
+    return w
+
+
+def dot_u8(rows: np.ndarray, at: np.ndarray | None, w: np.ndarray) -> np.ndarray:
+    """``rows[at] @ w`` as exact int64 for (N, D) uint8 ``rows`` and an int16 ``w``
+    (``at`` None: all rows)."""
+    rows = np.ascontiguousarray(rows, np.uint8)
+    w = _query16(w, rows.shape[1] if rows.ndim == 2 else -1)
     idx = None if at is None else np.ascontiguousarray(at, np.int64)
     count = rows.shape[0] if idx is None else idx.size
     if idx is not None and idx.size and (idx.min() < 0 or idx.max() >= rows.shape[0]):
         raise IndexError("compiled dot: a row index is outside the route")
-    out = np.empty(count, np.float32)
+    out = np.empty(count, np.int64)
     _LIB.intoer_dot_u8(_ptr(rows), rows.shape[1], None if idx is None else _ptr(idx), count, _ptr(w), _ptr(out))
     return out
+
+
+def dot_i8(rows: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``rows @ w`` as exact int64 for (R, D) int8 ``rows`` and an int16 ``w``."""
+    rows = np.ascontiguousarray(rows, np.int8)
+    w = _query16(w, rows.shape[1] if rows.ndim == 2 else -1)
+    out = np.empty(rows.shape[0], np.int64)
+    _LIB.intoer_dot_i8(_ptr(rows), rows.shape[1], rows.shape[0], _ptr(w), _ptr(out))
+    return out
+
+
+def top_i8(rows: np.ndarray, w: np.ndarray, k: int) -> np.ndarray:
+    """The ``k`` rows of (N, D) int8 ``rows`` with the largest ``rows @ w`` (int16 ``w``),
+    ascending; of equal sums the earlier rows (numpy's stable sort)."""
+    rows = np.ascontiguousarray(rows, np.int8)
+    w = _query16(w, rows.shape[1] if rows.ndim == 2 else -1)
+    k = max(0, min(int(k), rows.shape[0]))
+    best, val = np.empty(max(k, 1), np.int64), np.empty(max(k, 1), np.int64)
+    got = _LIB.intoer_top_i8(_ptr(rows), rows.shape[0], rows.shape[1], _ptr(w), k, _ptr(best), _ptr(val))
+    return best[:got].copy()
 
 
 def _pieces(x: np.ndarray, v: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:

@@ -17,6 +17,10 @@ approximate cosines for the whole route at a small fraction of the cost: the ind
 that proposes where a lost walker may be. (A Gaussian random projection, as seed 001
 uses, found only 40 % of the exact top 5 among its top 10 on Gardens Point at 128
 dimensions: standardized cosines are small, 0.1-0.3, and its error is 1 / sqrt(dims).)
+The axes and the projections are held in 8 bits a value (one scale per axis) and the
+query in 16, so that a frame reads N x 128 bytes, not floats; the compiled loops
+(``kernel``) sum them as exact integers. Recall of the exact top 5 among the index's 20
+is that of the floats (``benchmarks/route_index.py``, ``docs/performance.md``).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from intoer_app.match import kernel
 from intoer_app.match.hidden_cost import far_cosine_spread_vectors
 from intoer_app.match.similarity import _EPS
 
+_Q16 = 32767.0
 CHUNK = 128  # rows converted to float at a time (4 MB of floats at 8192 dimensions; 128-512 run alike)
 INDEX_DIMS = 128
 PCA_ROWS = 2048
@@ -103,21 +108,41 @@ class RouteVectors:
         self.b = (step / s).astype(np.float32)
         if prepared is not None and prepared.norm.shape == (len(self.rows),) \
                 and prepared.axes.shape[0] == d:
-            self.norm, self._proj, self.index = prepared.norm, prepared.axes, prepared.proj
-            self.spread = prepared.spread
+            self.norm, self.spread = prepared.norm, prepared.spread
+            self._set_index(prepared.axes, prepared.proj)
             return
         self.norm = np.empty(len(self.rows), np.float32)
         for i in range(0, len(self.rows), CHUNK):
             self.norm[i:i + CHUNK] = np.maximum(np.linalg.norm(self._x(slice(i, i + CHUNK)), axis=1), _EPS)
-        self._proj = self._principal_axes()
-        self.index = np.empty((len(self.rows), self._proj.shape[1]), np.float32)
+        axes = self._principal_axes()
+        index = np.empty((len(self.rows), axes.shape[1]), np.float32)
         for i in range(0, len(self.rows), CHUNK):
-            self.index[i:i + CHUNK] = self.z(np.arange(i, min(i + CHUNK, len(self.rows)))) @ self._proj
+            index[i:i + CHUNK] = self.z(np.arange(i, min(i + CHUNK, len(self.rows)))) @ axes
+        # through the 8-bit form and back, as the route file will hold it, so that a
+        # matcher on this object and one on the file it is stored in answer alike
+        self._set_index(dequantize8(*quantize8(axes)), dequantize8(*quantize8(index)))
         self.spread = far_cosine_spread_vectors(self)
+
+    def _set_index(self, axes: np.ndarray, index: np.ndarray) -> None:
+        """Keep the principal axes (transposed) and the index in 8 bits a value: a
+        quarter of the floats' memory and of the bytes each frame reads."""
+        axes8, self._axes_scale = quantize8(axes)
+        self._axes8 = np.ascontiguousarray(axes8.T)
+        self._index8, self._index_scale = quantize8(index)
+
+    @property
+    def index(self) -> np.ndarray:
+        """(N, r) the index projections as floats (what the route file stores)."""
+        return dequantize8(self._index8, self._index_scale)
+
+    @property
+    def index_bytes(self) -> int:
+        """Memory the index holds: the 8-bit rows, the axes and their scales."""
+        return self._index8.nbytes + self._axes8.nbytes + self._index_scale.nbytes + self._axes_scale.nbytes
 
     def prepared(self) -> RouteIndex:
         """What to store in the route file so the next load skips the work."""
-        return RouteIndex(self.norm, self._proj, self.index, self.spread)
+        return RouteIndex(self.norm, dequantize8(self._axes8.T, self._axes_scale), self.index, self.spread)
 
     def _principal_axes(self) -> np.ndarray:
         """(D, r) the route's own principal directions (SVD of up to ``PCA_ROWS`` evenly
@@ -148,19 +173,26 @@ class RouteVectors:
         return int(self.rows.shape[1])
 
     def cos(self, zq: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray:
-        """Cosine of ``zq`` (standardized, unit) with route frames ``frames`` (all: None)."""
-        w = (self.b * zq).astype(np.float32)
+        """Cosine of ``zq`` (standardized, unit) with route frames ``frames`` (all: None).
+
+        On 8-bit codes the per-query vector ``b * zq`` is quantized to 16 bits
+        (``quantize16``), so that the compiled loop multiplies 16-bit pairs (twice the
+        speed of its float loop); the cosine moves by at most about 5e-6 (Gardens Point
+        night on day, 200 frames x 200 route frames: 45 of 40,000 distances moved by one
+        unit of ``FlowParams.scale``)."""
         base = float(self.a @ zq)
         at = None if frames is None else np.asarray(frames)
-        if self.rows.dtype == np.uint8 and kernel.available():
-            out = kernel.dot_u8(self.rows, at, w)
-            out += base
-            return out / (self.norm if at is None else self.norm[at])
-        out = np.empty(len(self) if at is None else at.size, np.float32)
-        for i in range(0, out.size, CHUNK):  # a chunk of rows as floats at a time, never the route
-            rows = self.rows[i:i + CHUNK] if at is None else self.rows[at[i:i + CHUNK]]
-            out[i:i + CHUNK] = base + rows.astype(np.float32, copy=False) @ w
-        return out / (self.norm if at is None else self.norm[at])
+        norm = self.norm if at is None else self.norm[at]
+        if self.rows.dtype != np.uint8:
+            w = (self.b * zq).astype(np.float32)
+            out = np.empty(len(self) if at is None else at.size, np.float32)
+            for i in range(0, out.size, CHUNK):
+                rows = self.rows[i:i + CHUNK] if at is None else self.rows[at[i:i + CHUNK]]
+                out[i:i + CHUNK] = base + rows @ w
+            return out / norm
+        wq, s = quantize16(self.b * zq)
+        dots = kernel.dot_u8(self.rows, at, wq) if kernel.available() else _float_dots(self.rows, at, wq)
+        return ((dots / s + base) / norm).astype(np.float32)
 
     def _x(self, frames) -> np.ndarray:
         """Standardized rows of ``frames`` as floats, built in place (one float array)."""
@@ -176,11 +208,77 @@ class RouteVectors:
         return x
 
     def project(self, zq: np.ndarray) -> np.ndarray:
-        """``zq`` on the route's principal axes, as the index rows are."""
-        return zq @ self._proj
+        """``zq`` on the route's principal axes, as the index rows are (from the axes and
+        the query in 8 and 16 bits: 1 MB read a frame instead of 4)."""
+        q, s = quantize16(zq)
+        if kernel.available():
+            p = kernel.dot_i8(self._axes8, q)
+        else:
+            p = self._as_floats("_axes8") @ q.astype(np.float32)
+        return p * (self._axes_scale / s)
 
     def nearest(self, zq: np.ndarray, k: int) -> np.ndarray:
-        """The ``k`` route frames the index finds most alike to ``zq`` (unordered)."""
-        sims = self.index @ self.project(zq)
-        k = min(k, len(sims))
-        return np.argpartition(-sims, k - 1)[:k]
+        """The ``k`` route frames the index finds most alike to ``zq``, ascending (of equal
+        scores the earlier frames): one pass over the N x r bytes of the index."""
+        wq, _ = quantize16(self.project(zq) * self._index_scale)
+        if kernel.available():
+            return kernel.top_i8(self._index8, wq, k)
+        return _top(self._as_floats("_index8") @ wq.astype(np.float32), k)
+
+    def _as_floats(self, name: str) -> np.ndarray:
+        """Without the compiled loops, a float copy of the 8-bit ``name`` kept for BLAS
+        (the memory the floats took before they were held in 8 bits): converting the
+        index every frame made numpy's step 40 % slower on a 100k-frame route."""
+        cached = self.__dict__.get(name + "_f32")
+        if cached is None:
+            cached = self.__dict__[name + "_f32"] = getattr(self, name).astype(np.float32)
+        return cached
+
+
+def quantize16(v: np.ndarray) -> tuple[np.ndarray, float]:
+    """``v`` as int16 ``q`` and the scale ``s`` with ``v ~ q / s`` (the largest value at
+    32767: a step of 1 / 65534 of the range)."""
+    v = np.asarray(v, np.float64)
+    top = float(np.max(np.abs(v))) if v.size else 0.0
+    s = _Q16 / top if np.isfinite(top) and top > 0 else 1.0
+    return np.rint(v * s).astype(np.int16), s
+
+
+def quantize8(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N, r) floats as int8 with one scale per column (``x ~ q * scale``)."""
+    x = np.asarray(x, np.float32)
+    top = np.max(np.abs(x), axis=0) if x.shape[0] else np.zeros(x.shape[1], np.float32)
+    scale = np.where(np.isfinite(top) & (top > 0), top / 127.0, 1.0).astype(np.float32)
+    q = np.empty(x.shape, np.int8)
+    for i in range(0, x.shape[0], 4096):  # no float temporary the size of the index
+        q[i:i + 4096] = np.clip(np.rint(x[i:i + 4096] / scale), -127, 127)
+    return q, scale
+
+
+def dequantize8(q: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    return q.astype(np.float32) * scale
+
+
+def _top(sims: np.ndarray, k: int) -> np.ndarray:
+    """The ``k`` largest of ``sims``, ascending, of equal values the earlier (what
+    ``kernel.top_i8`` keeps), in O(N): everything above the k-th value, then its ties."""
+    k = min(k, sims.size)
+    if k <= 0:
+        return np.zeros(0, np.int64)
+    kth = np.partition(sims, sims.size - k)[sims.size - k]
+    above = np.flatnonzero(sims > kth)
+    return np.sort(np.concatenate([above, np.flatnonzero(sims == kth)[:k - above.size]]))
+
+
+def _float_dots(rows: np.ndarray, at: np.ndarray | None, w: np.ndarray) -> np.ndarray:
+    """numpy's ``rows[at] @ w`` for 8-bit rows and an int16 ``w``: float32 BLAS over
+    ``CHUNK`` rows at a time as floats, never the route. The products are exact in
+    float32; the sums round in their last bits where the compiled loop's are exact
+    integers (relative 1e-7, as BLAS's float sums always differed from the loop's)."""
+    w32 = w.astype(np.float32)
+    count = rows.shape[0] if at is None else at.size
+    out = np.empty(count, np.float32)
+    for i in range(0, count, CHUNK):
+        part = rows[i:i + CHUNK] if at is None else rows[at[i:i + CHUNK]]
+        out[i:i + CHUNK] = part.astype(np.float32) @ w32
+    return out

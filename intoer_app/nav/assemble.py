@@ -14,7 +14,7 @@ product matcher).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +52,9 @@ def assemble(route: Route, embedder: Embedder, *, matcher: str = "online",
              frame_spacing_m: float | None = None) -> Pipeline:
     """Matcher, cue policy and core for a loaded ``route``."""
     m = route_matcher(route, embedder, matcher, params or FlowParams())
+    # the matcher holds the stored index in its own 8-bit form: the file's floats go
+    # (18 MB on a one-hour route)
+    route = replace(route, index=None)
     spacing = frame_spacing_m if frame_spacing_m is not None else route.meta.get("frame_spacing_m")
     facts = RouteFacts.from_route(route, frame_spacing_m=spacing)
     core = NavigationCore(route, embedder, m, CuePolicy(facts, policy or PolicySettings()))
