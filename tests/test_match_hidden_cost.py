@@ -52,3 +52,21 @@ def test_confidence_is_higher_for_a_clean_walk_than_for_noise():
     assert not any(x.on_route for x in b[12:])
     assert max(x.confidence for x in b if x.on_route) < 0.5
     assert all(0 <= x.confidence <= 1 for x in a + b)
+
+
+def test_auto_c_keeps_to_its_declared_bounds_and_short_route_value():
+    import pytest
+
+    from intoer_app.errors import ConfigError
+
+    r = np.random.default_rng(4).normal(size=(60, 128)).astype(np.float32)
+    natural = make_matcher("online", r, r.mean(0), r.std(0)).c  # noise in 128 dims: ~0.91
+    assert 0.85 < natural < 0.99
+    low = make_matcher("online", r, r.mean(0), r.std(0), FlowParams(c_ceil=natural - 0.05)).c
+    high = make_matcher("online", r, r.mean(0), r.std(0), FlowParams(c_floor=natural + 0.05)).c
+    assert low == pytest.approx(natural - 0.05) and high == pytest.approx(natural + 0.05)
+    short = r[:15]
+    assert make_matcher("online", short, short.mean(0), short.std(0), FlowParams(c_short=0.9)).c == 0.9
+    assert make_matcher("offline", r, r.mean(0), r.std(0), FlowParams(c_ceil=0.8, c_floor=0.8)).c == 0.8
+    with pytest.raises(ConfigError, match="c_floor"):
+        FlowParams(c_floor=0.95, c_ceil=0.9)

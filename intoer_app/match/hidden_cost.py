@@ -24,6 +24,8 @@ from __future__ import annotations
 import numpy as np
 
 KAPPA = 1.0
+C_FLOOR, C_CEIL = 0.85, 0.99  # the first design's bounds (FlowParams.c_floor / c_ceil)
+C_SHORT = 0.95  # a route too short to measure: the Gardens Point value, a middle choice
 
 
 def far_cosine_spread(route_z: np.ndarray, gap: int = 10, max_rows: int = 400) -> float | None:
@@ -55,15 +57,16 @@ def _far_spread(z_of, n: int, gap: int, max_rows: int, max_cols: int) -> float |
     return float(1.4826 * np.median(np.abs(v - med)))
 
 
-def hidden_cost_from_spread(spread: float | None, kappa: float = KAPPA,
-                            floor: float = 0.85, ceil: float = 0.99) -> float:
-    """The module doc's rule from a measured spread (None: the route is too short)."""
+def hidden_cost_from_spread(spread: float | None, kappa: float = KAPPA, floor: float = C_FLOOR,
+                            ceil: float = C_CEIL, short: float = C_SHORT) -> float:
+    """The module doc's rule from a measured spread (None: the route is too short to
+    tell, and ``short`` is the answer)."""
     if spread is None:
-        return 0.95  # too short to tell: the Gardens Point value, a middle choice
+        return short
     return float(np.clip(1.0 - kappa * spread, floor, ceil))
 
 
-def auto_hidden_cost(route_z: np.ndarray, kappa: float = KAPPA, gap: int = 10,
-                     floor: float = 0.85, ceil: float = 0.99) -> float:
+def auto_hidden_cost(route_z: np.ndarray, kappa: float = KAPPA, gap: int = 10, floor: float = C_FLOOR,
+                     ceil: float = C_CEIL, short: float = C_SHORT) -> float:
     """The hidden cost for this route (see the module doc)."""
-    return hidden_cost_from_spread(far_cosine_spread(route_z, gap), kappa, floor, ceil)
+    return hidden_cost_from_spread(far_cosine_spread(route_z, gap), kappa, floor, ceil, short)

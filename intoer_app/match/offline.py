@@ -29,7 +29,10 @@ from intoer_app.match.similarity import (
 
 def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray) -> float:
     """The fixed ``c`` if given, else the route-derived one."""
-    return auto_hidden_cost(route_z, params.c_kappa) if params.c == "auto" else float(params.c)
+    if params.c != "auto":
+        return float(params.c)
+    return auto_hidden_cost(route_z, params.c_kappa, floor=params.c_floor, ceil=params.c_ceil,
+                            short=params.c_short)
 
 
 def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,

@@ -169,7 +169,8 @@ class OnlineFlowMatcher:
         self.params = p = params or FlowParams()
         rows = check_route_rows(route_desc, route_mean, route_std)
         self.route = RouteVectors(rows, route_mean, route_std, code_map, prepared)
-        self.c = float(p.c) if p.c != "auto" else hidden_cost_from_spread(self.route.spread, p.c_kappa)
+        self.c = float(p.c) if p.c != "auto" else hidden_cost_from_spread(
+            self.route.spread, p.c_kappa, p.c_floor, p.c_ceil, p.c_short)
         self.axis = RouteAxis(len(self.route), route_times if p.fill_gaps else None, p.gap_factor,
                               p.max_fill_s)
         n = self.axis.frame_of.size

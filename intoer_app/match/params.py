@@ -14,7 +14,7 @@ import numpy as np
 
 from intoer_app.config import check_fields, setting
 from intoer_app.errors import ConfigError
-from intoer_app.match.hidden_cost import KAPPA
+from intoer_app.match.hidden_cost import C_CEIL, C_FLOOR, C_SHORT, KAPPA
 from intoer_app.match.route_axis import GAP_FACTOR, MAX_FILL_S
 from intoer_app.match.route_entry import FIX_CONFIDENCE, OFF_CONFIDENCE
 
@@ -156,6 +156,12 @@ class FlowParams:
     ``c_kappa``: with ``c = "auto"``, how many spreads of the route's far-frame cosines a
         match must beat (``hidden_cost.py``; 1.0: the first design's value, Gardens
         Point c = 0.96).
+    ``c_floor``, ``c_ceil``: with ``c = "auto"``, the bounds the route's own ``c`` is
+        kept within (0.85 and 0.99: the first design's, not tuned; no route of the
+        datasets reaches either: Gardens Point 0.96, the corridor 0.92, Nordland 0.93).
+    ``c_short``: with ``c = "auto"``, the ``c`` of a route too short to measure the
+        spread on (22 frames or fewer): 0.95, the Gardens Point value, a middle choice
+        (the first design's).
     ``gap_factor``, ``max_fill_s``: with ``fill_gaps``, a recording step this many times
         the usual spacing has frames missing in it, filled with at most this much
         walking (``route_axis.py``; 1.5 and 60 s, from the first design).
@@ -264,6 +270,9 @@ class FlowParams:
                                     "differs at most this many times the one back (0 = never)", lo=0, hi=100)
     c_kappa: float = setting(KAPPA, 'c "auto": spreads of far-frame cosines a match must beat',
                              lo=0, lo_open=True, hi=100)
+    c_floor: float = setting(C_FLOOR, 'c "auto": the least c a route may get', lo=0, hi=2)
+    c_ceil: float = setting(C_CEIL, 'c "auto": the most c a route may get', lo=0, hi=2)
+    c_short: float = setting(C_SHORT, 'c "auto": the c of a route too short to measure', lo=0, hi=2)
     gap_factor: float = setting(GAP_FACTOR, "fill_gaps: a step this many usual spacings long has frames missing",
                                 lo=1, lo_open=True, hi=1000)
     max_fill_s: float = setting(MAX_FILL_S, "fill_gaps: most walking seconds filled into one gap",
@@ -280,6 +289,8 @@ class FlowParams:
                               f"got {list(self.paces)}")
         if len(self.paces) > 16:  # ``stream.Pointers.paces`` keeps a pace in 4 bits
             raise ConfigError(f"[match] paces: at most 16 paces, got {len(self.paces)}")
+        if self.c_floor > self.c_ceil:
+            raise ConfigError(f"[match] c_floor ({self.c_floor}) must not be above c_ceil ({self.c_ceil})")
         if self.solver == "dp" and self.f != 1:
             raise ConfigError("[match] solver 'dp' needs f == 1")
 
