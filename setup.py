@@ -6,5 +6,9 @@ build to the CPU it was built on."""
 
 from setuptools import Extension, setup
 
+# -fno-wrapv undoes Python's own -fwrapv (sysconfig CFLAGS), which made the step's loops
+# 30-45 % slower (gp200 0.18 -> 0.12 ms a call without it). The loops need no wrapping:
+# the step's sums stay below 2^31 by construction (costs capped at 2^29, every setting
+# bounded), and the off-route row wraps its sums explicitly, in unsigned arithmetic.
 setup(ext_modules=[Extension("intoer_app.match._kernel", ["intoer_app/match/_kernel.c"],
-                             extra_compile_args=["-O3"], optional=True)])
+                             extra_compile_args=["-O3", "-fno-wrapv"], optional=True)])
