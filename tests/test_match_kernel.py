@@ -75,6 +75,8 @@ def test_compiled_dot_product_of_codes_is_the_exact_integer_sum_and_checks_its_r
         kernel.dot_u8(rows, np.array([50]), w)
     with pytest.raises(ValueError, match="shapes"):
         kernel.dot_u8(rows, None, w[:-1])
+    with pytest.raises(ValueError, match="int16"):
+        kernel.dot_u8(rows, None, w.astype(np.float32))
 
 
 @needs_kernel

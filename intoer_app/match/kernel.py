@@ -13,7 +13,8 @@ tie-breaking in one pass each, so the answers are the numpy ones
   (``online.OnlineFlowMatcher._gather``);
 - ``dot_u8``, ``dot_i8``, ``top_i8``: the route's 8-bit codes, its principal axes and its
   index against a query quantized to 16 bits (``route_vectors``), read once where numpy
-  makes a float copy first; exact integer sums, so numpy's (float64) are the same.
+  makes a float copy first; exact integer sums (numpy's float32 BLAS sums of the same
+  products round in their last bits; its index search keeps the same frames, tested).
 
 ``pip install`` builds the library where a C compiler is (``setup.py``: optional, so an
 install without one still succeeds and runs numpy); ``INTOER_KERNEL=numpy`` turns it off.
@@ -100,7 +101,11 @@ def step_columns(m0: np.ndarray, h0: np.ndarray, d: np.ndarray, c: np.ndarray, s
 
 
 def _query16(w: np.ndarray, d: int) -> np.ndarray:
-    w = np.ascontiguousarray(w, np.int16)
+    """The query vector as the loops read it: int16 already (a float vector would be
+    truncated silently), one value per row value."""
+    if np.asarray(w).dtype != np.int16:
+        raise ValueError("compiled dot: the query vector must be int16 (route_vectors.quantize16)")
+    w = np.ascontiguousarray(w)
     if w.shape != (d,):
         raise ValueError("compiled dot: the rows' and the vector's shapes do not agree")
     return w
