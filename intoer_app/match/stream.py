@@ -159,9 +159,10 @@ class Pointers:
         route the rows kept for the recent path are the matcher's largest arrays."""
         if self.slot is not None:
             raise ValueError("Pointers.kept applies once, to a row laid out by position")
+        at = np.flatnonzero(keep)
         slot = np.full(keep.size, -1, np.int32)
-        slot[keep] = np.arange(int(keep.sum()), dtype=np.int32)
-        return Pointers(self.s_m[:, keep], self.s_h[:, keep], self.flags[:, keep], self.paces[:, keep],
+        slot[at] = np.arange(at.size, dtype=np.int32)
+        return Pointers(*(a.take(at, axis=1) for a in (self.s_m, self.s_h, self.flags, self.paces)),
                         self.best, self.cols, self.held, slot)
 
     def flag(self, bit: int) -> np.ndarray:
