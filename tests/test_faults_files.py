@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from intoer_app.cli import main
@@ -112,6 +113,20 @@ def test_malformed_stored_fix_is_dropped_not_fatal(recorded, tmp_path):
                          "UPDATE frames SET lat=48.1, lon=11.5, hdop='x' WHERE idx=2")
     route = load_route(path)
     assert route.gnss[1] is None and route.gnss[2] is None and len(route) == 14
+
+
+def test_a_stored_index_with_a_damaged_value_is_computed_again(recorded, tmp_path):
+    from intoer_app.route.store import load_route
+    assert load_route(recorded / "maps" / "r.sqlite").index is not None
+    for blob in ("index_proj", "index_axes", "index_norm"):
+        path = damaged_route(recorded, tmp_path)
+        db = sqlite3.connect(path)
+        (value,) = db.execute("SELECT value FROM stats WHERE name=?", (blob,)).fetchone()
+        nan = np.float32(np.nan).tobytes()  # one value of the blob turned to NaN: same length
+        db.execute("UPDATE stats SET value=? WHERE name=?", (nan + bytes(value)[4:], blob))
+        db.commit()
+        db.close()
+        assert load_route(path).index is None, blob  # the matcher computes it from the codes
 
 
 def test_route_finish_refuses_another_models_route(recorded, tmp_path, capsys):

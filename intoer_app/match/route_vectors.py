@@ -69,8 +69,8 @@ class RouteIndex:
             proj = np.frombuffer(blobs["index_proj"], np.float32).reshape(n, r)
         except (KeyError, ValueError):
             return None
-        if norm.shape != (n,):
-            return None
+        if norm.shape != (n,) or not all(np.isfinite(a).all() for a in (norm, axes, proj)):
+            return None  # a damaged value would make the index search's ranking garbage
         return cls(norm, axes, proj, float(spread_text) if spread_text else None)
 
 
