@@ -26,6 +26,7 @@ is that of the floats (``benchmarks/route_index.py``, ``docs/performance.md``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -184,12 +185,7 @@ class RouteVectors:
         at = None if frames is None else np.asarray(frames)
         norm = self.norm if at is None else self.norm[at]
         if self.rows.dtype != np.uint8:
-            w = (self.b * zq).astype(np.float32)
-            out = np.empty(len(self) if at is None else at.size, np.float32)
-            for i in range(0, out.size, CHUNK):
-                rows = self.rows[i:i + CHUNK] if at is None else self.rows[at[i:i + CHUNK]]
-                out[i:i + CHUNK] = base + rows @ w
-            return out / norm
+            return (base + _float_dots(self.rows, at, (self.b * zq).astype(np.float32))) / norm
         wq, s = quantize16(self.b * zq)
         dots = kernel.dot_u8(self.rows, at, wq) if kernel.available() else _float_dots(self.rows, at, wq)
         return ((dots / s + base) / norm).astype(np.float32)
@@ -214,7 +210,7 @@ class RouteVectors:
         if kernel.available():
             p = kernel.dot_i8(self._axes8, q)
         else:
-            p = self._as_floats("_axes8") @ q.astype(np.float32)
+            p = self._axes_f32 @ q.astype(np.float32)
         return p * (self._axes_scale / s)
 
     def nearest(self, zq: np.ndarray, k: int) -> np.ndarray:
@@ -223,16 +219,18 @@ class RouteVectors:
         wq, _ = quantize16(self.project(zq) * self._index_scale)
         if kernel.available():
             return kernel.top_i8(self._index8, wq, k)
-        return _top(self._as_floats("_index8") @ wq.astype(np.float32), k)
+        return _top(self._index_f32 @ wq.astype(np.float32), k)
 
-    def _as_floats(self, name: str) -> np.ndarray:
-        """Without the compiled loops, a float copy of the 8-bit ``name`` kept for BLAS
-        (the memory the floats took before they were held in 8 bits): converting the
-        index every frame made numpy's step 40 % slower on a 100k-frame route."""
-        cached = self.__dict__.get(name + "_f32")
-        if cached is None:
-            cached = self.__dict__[name + "_f32"] = getattr(self, name).astype(np.float32)
-        return cached
+    # Without the compiled loops, float copies of the 8-bit axes and index kept for BLAS
+    # (the memory the floats took before they were held in 8 bits): converting the index
+    # every frame made numpy's step 40 % slower on a 100k-frame route.
+    @cached_property
+    def _axes_f32(self) -> np.ndarray:
+        return self._axes8.astype(np.float32)
+
+    @cached_property
+    def _index_f32(self) -> np.ndarray:
+        return self._index8.astype(np.float32)
 
 
 def quantize16(v: np.ndarray) -> tuple[np.ndarray, float]:
@@ -271,14 +269,14 @@ def _top(sims: np.ndarray, k: int) -> np.ndarray:
 
 
 def _float_dots(rows: np.ndarray, at: np.ndarray | None, w: np.ndarray) -> np.ndarray:
-    """numpy's ``rows[at] @ w`` for 8-bit rows and an int16 ``w``: float32 BLAS over
-    ``CHUNK`` rows at a time as floats, never the route. The products are exact in
+    """numpy's ``rows[at] @ w``: float32 BLAS over ``CHUNK`` rows at a time as floats,
+    never the whole route. For 8-bit rows and an int16 ``w`` the products are exact in
     float32; the sums round in their last bits where the compiled loop's are exact
     integers (relative 1e-7, as BLAS's float sums always differed from the loop's)."""
-    w32 = w.astype(np.float32)
+    w32 = w.astype(np.float32, copy=False)
     count = rows.shape[0] if at is None else at.size
     out = np.empty(count, np.float32)
     for i in range(0, count, CHUNK):
         part = rows[i:i + CHUNK] if at is None else rows[at[i:i + CHUNK]]
-        out[i:i + CHUNK] = part.astype(np.float32) @ w32
+        out[i:i + CHUNK] = part.astype(np.float32, copy=False) @ w32
     return out
