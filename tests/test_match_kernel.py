@@ -95,6 +95,8 @@ def test_compiled_index_search_keeps_the_numpy_ranking_ties_included():
     assert np.array_equal(kernel.top_i8(index, w_big, 3), [7, 40, 900])
     assert np.array_equal(kernel.top_i8(index[:5], w, 20), np.arange(5))  # k above the route's length
     assert kernel.top_i8(index, w, 0).shape == (0,)
+    with pytest.raises(ValueError, match="int8"):  # unsigned codes would wrap silently
+        kernel.top_i8(index.view(np.uint8), w, 3)
     for _ in range(50):  # numpy's search (without the compiled loops) keeps the same rows
         small = rng.integers(-2, 3, (int(rng.integers(1, 300)), 4)).astype(np.int8)  # ties everywhere
         q = rng.integers(-2, 3, 4).astype(np.int16)

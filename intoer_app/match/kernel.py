@@ -100,22 +100,24 @@ def step_columns(m0: np.ndarray, h0: np.ndarray, d: np.ndarray, c: np.ndarray, s
     return m, h, s_m, s_h, flags, paces
 
 
-def _query16(w: np.ndarray, d: int) -> np.ndarray:
-    """The query vector as the loops read it: int16 already (a float vector would be
-    truncated silently), one value per row value."""
+def _operands(rows: np.ndarray, dtype: type, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(N, D) ``rows`` and the query vector ``w`` as the dot loops read them: of the
+    loops' types already (a cast would wrap or truncate silently), contiguous, one query
+    value per row value."""
+    if np.asarray(rows).dtype != dtype:
+        raise ValueError(f"compiled dot: the rows must be {np.dtype(dtype).name}")
     if np.asarray(w).dtype != np.int16:
         raise ValueError("compiled dot: the query vector must be int16 (route_vectors.quantize16)")
-    w = np.ascontiguousarray(w)
-    if w.shape != (d,):
+    rows, w = np.ascontiguousarray(rows), np.ascontiguousarray(w)
+    if rows.ndim != 2 or w.shape != (rows.shape[1],):
         raise ValueError("compiled dot: the rows' and the vector's shapes do not agree")
-    return w
+    return rows, w
 
 
 def dot_u8(rows: np.ndarray, at: np.ndarray | None, w: np.ndarray) -> np.ndarray:
     """``rows[at] @ w`` as exact int64 for (N, D) uint8 ``rows`` and an int16 ``w``
     (``at`` None: all rows)."""
-    rows = np.ascontiguousarray(rows, np.uint8)
-    w = _query16(w, rows.shape[1] if rows.ndim == 2 else -1)
+    rows, w = _operands(rows, np.uint8, w)
     idx = None if at is None else np.ascontiguousarray(at, np.int64)
     count = rows.shape[0] if idx is None else idx.size
     if idx is not None and idx.size and (idx.min() < 0 or idx.max() >= rows.shape[0]):
@@ -127,8 +129,7 @@ def dot_u8(rows: np.ndarray, at: np.ndarray | None, w: np.ndarray) -> np.ndarray
 
 def dot_i8(rows: np.ndarray, w: np.ndarray) -> np.ndarray:
     """``rows @ w`` as exact int64 for (R, D) int8 ``rows`` and an int16 ``w``."""
-    rows = np.ascontiguousarray(rows, np.int8)
-    w = _query16(w, rows.shape[1] if rows.ndim == 2 else -1)
+    rows, w = _operands(rows, np.int8, w)
     out = np.empty(rows.shape[0], np.int64)
     _LIB.intoer_dot_i8(_ptr(rows), rows.shape[1], rows.shape[0], _ptr(w), _ptr(out))
     return out
@@ -137,8 +138,7 @@ def dot_i8(rows: np.ndarray, w: np.ndarray) -> np.ndarray:
 def top_i8(rows: np.ndarray, w: np.ndarray, k: int) -> np.ndarray:
     """The ``k`` rows of (N, D) int8 ``rows`` with the largest ``rows @ w`` (int16 ``w``),
     ascending; of equal sums the earlier rows (numpy's stable sort)."""
-    rows = np.ascontiguousarray(rows, np.int8)
-    w = _query16(w, rows.shape[1] if rows.ndim == 2 else -1)
+    rows, w = _operands(rows, np.int8, w)
     k = max(0, min(int(k), rows.shape[0]))
     best, val = np.empty(max(k, 1), np.int64), np.empty(max(k, 1), np.int64)
     got = _LIB.intoer_top_i8(_ptr(rows), rows.shape[0], rows.shape[1], _ptr(w), k, _ptr(best), _ptr(val))
