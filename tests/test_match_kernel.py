@@ -31,6 +31,19 @@ def _row(rng, n_p, n, k, hi, with_big):
     return m, h, d, c, sc, entry, pace_cost
 
 
+def _pace_prices(rng, trial: int, n_p: int, hi: int) -> np.ndarray | None:
+    """Prices of changing pace: none, any (a pass per pair of paces in C), or on a line
+    like the shipped ``|dv| x price`` (the C loops' two sweeps; zero steps make ties)."""
+    if trial % 3 == 0:
+        return None
+    if trial % 3 == 1:
+        prices = rng.integers(0, hi, (n_p, n_p)).astype(np.int32)
+        np.fill_diagonal(prices, 0)
+        return prices
+    at = np.concatenate([[0], np.cumsum(rng.integers(0, max(hi // 4, 2), n_p - 1))])
+    return np.abs(at[:, None] - at[None, :]).astype(np.int32)
+
+
 @needs_kernel
 @pytest.mark.parametrize("n_p,n,k", [(1, 1, 1), (1, 7, 3), (2, 5, 9), (9, 60, 19), (16, 40, 4), (9, 3, 19)])
 @pytest.mark.parametrize("hi,with_big", [(4, False), (50, True), (10_000, False)])
@@ -39,9 +52,7 @@ def test_compiled_step_equals_numpy(n_p, n, k, hi, with_big):
     for trial in range(20):
         m, h, d, c, sc, entry, pace_cost = _row(rng, n_p, n, k, hi, with_big)
         switch = int(rng.integers(0, hi))
-        pace_switch = None if trial % 3 == 0 else rng.integers(0, hi, (n_p, n_p)).astype(np.int32)
-        if pace_switch is not None:
-            np.fill_diagonal(pace_switch, 0)
+        pace_switch = _pace_prices(rng, trial, n_p, hi)
         want = stream._step_columns(m.copy(), h.copy(), d, c, sc, switch, entry, pace_cost, pace_switch)
         got = kernel.step_columns(m.copy(), h.copy(), d, c, sc, switch, entry, pace_cost, pace_switch)
         for name, w, g in zip(("m", "h", "s_m", "s_h", "flags", "paces"), want, got):
@@ -129,9 +140,7 @@ def test_compiled_off_route_row_equals_numpy(n_p, n, hi, monkeypatch):
         k = int(rng.integers(1, 25))
         add = rng.integers(-hi, hi, n_p).astype(np.int32)
         cap = None if trial % 2 else int(rng.integers(0, hi))
-        switch = None if trial % 3 == 0 else rng.integers(0, hi, (n_p, n_p)).astype(np.int32)
-        if switch is not None:
-            np.fill_diagonal(switch, 0)
+        switch = _pace_prices(rng, trial, n_p, hi)
         cols = np.sort(rng.choice(n, int(rng.integers(1, min(n, 50) + 1)), replace=False)).astype(np.int64)
         cols[rng.random(cols.size) < 0.2] = -1  # a layout's blockers
         vals = rng.integers(0, hi, (n_p, cols.size)).astype(np.int32)

@@ -84,6 +84,24 @@ def test_prior_fades_into_the_running_statistics():
     assert np.all(np.abs(std - 2.0) < 0.4)
 
 
+def test_pooled_statistics_are_the_pooled_formula_and_leave_the_frames_alone():
+    """The in-place arithmetic of ``stats``/``update``: the prior counted as n0 frames
+    pooled with the frames seen (between-group term included), to float rounding, and a
+    float64 frame handed in is not written over."""
+    rng = np.random.default_rng(3)
+    m0, s0 = rng.normal(0, 1, 16), rng.uniform(0.5, 2.0, 16)
+    st = RunningStandardizer(m0, s0, prior_frames=4)
+    x = rng.normal(2.0, 3.0, size=(30, 16))
+    seen = x.copy()
+    for v in x:
+        st.update(v)
+    np.testing.assert_array_equal(x, seen)
+    pooled = np.concatenate([x, m0 + s0 * np.array([[1.0], [-1.0], [1.0], [-1.0]])])  # 4 frames: mean m0, var s0^2
+    mean, std = st.stats()
+    np.testing.assert_allclose(mean, pooled.mean(0), rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(std, pooled.std(0), rtol=1e-5)
+
+
 def test_bad_input_gives_clear_errors():
     route, query, _ = synthetic_walk()
     m, s = route_stats(route)

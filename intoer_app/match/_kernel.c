@@ -31,6 +31,16 @@
 #else
 #define CLONES
 #endif
+/* The step and the route's cosines also get an AVX-512 clone (x86-64-v4, GCC 11 and
+ * newer): on this project's 2-core Xeon the step's replayed calls took 0.106 -> 0.086 ms
+ * (200-frame route) and 0.89 -> 0.69 ms (100k), the cosines 0.64 -> 0.58 ms; the off-route
+ * row's and the index's loops were no faster (hidden_step 0.84 -> 0.96 ms), so they keep
+ * CLONES. */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 11 && !defined(INTOER_NO_CLONES)
+#define WIDE_CLONES __attribute__((target_clones("arch=x86-64-v4", "avx2", "sse4.1", "default")))
+#else
+#define WIDE_CLONES CLONES
+#endif
 #define INLINE static inline __attribute__((always_inline))
 #define MAX_PACES 16
 #define TILE 256
@@ -48,6 +58,8 @@ typedef struct {
     int32_t mm[TILE], amm[TILE], hh[TILE], ahh[TILE], mw[TILE], amw[TILE];
     int32_t mv[TILE], hv[TILE], sm[TILE], sh[TILE], fl[TILE];
     int32_t v0[TILE + 256], a0[TILE + 256], v1[TILE + 256], a1[TILE + 256]; /* window_min */
+    int32_t om[TILE], oh[TILE], qm[TILE], qh[TILE]; /* after the pace take-over */
+    int32_t bm[TILE], bmq[TILE], bh[TILE], bhq[TILE]; /* take_over_line: from faster paces */
 } Tile;
 
 /* one doubling pass: the window ending at t joined with the one ending at t - step */
@@ -137,12 +149,108 @@ INLINE void combine(Tile *t, const int32_t *restrict d, const int32_t *restrict 
     }
 }
 
+/* Whether changing pace costs the sum of the steps between neighbouring paces (the
+ * shipped |dv| x price on paces in order: 0.5 -> 1.5 costs 0.5 -> 0.67 + ... + 1.33 ->
+ * 1.5), both ways; then adj[p] is the price of p <-> p + 1 and the cheapest take-over
+ * is found in two sweeps over the paces (take_over_line) instead of a pass per pair. */
+static int line_costs(int P, const int32_t *sw, int32_t *adj)
+{
+    for (int p = 0; p + 1 < P; p++)
+        adj[p] = sw[p * P + p + 1];
+    for (int q = 0; q < P; q++)
+        for (int p = 0; p < P; p++) {
+            int64_t along = 0;
+            for (int r = q < p ? q : p; r < (q < p ? p : q); r++)
+                along += adj[r];
+            if ((int64_t)sw[q * P + p] != along)
+                return 0;
+        }
+    return 1;
+}
+
+/* every pair of paces: pace p's node takes pace q's cost plus pace_switch[q * P + p] where
+ * that is lower (ties: its own, then the lowest pace) */
+INLINE void take_over_all(const Tile *tiles, int P, int p, int L, const int32_t *pace_switch,
+                          int32_t *restrict om, int32_t *restrict oh, int32_t *restrict qm,
+                          int32_t *restrict qh)
+{
+    for (int q = 0; q < P; q++) {
+        const int32_t w = pace_switch[q * P + p];
+        const int32_t *restrict xm = tiles[q].mv, *restrict xh = tiles[q].hv;
+        for (int i = 0; i < L; i++) {
+            const int32_t cm = xm[i] + w, ch = xh[i] + w;
+            const int lm = cm < om[i], lh = ch < oh[i];
+            om[i] = pick(lm, cm, om[i]);
+            qm[i] = pick(lm, q, qm[i]);
+            oh[i] = pick(lh, ch, oh[i]);
+            qh[i] = pick(lh, q, qh[i]);
+        }
+    }
+}
+
+/* one sweep step: the best of the paces behind (value v, pace q) or pace r itself
+ * (value x), plus the price a of the next step; ties go to `prefer_behind` */
+INLINE void sweep(int32_t *restrict v, int32_t *restrict q, const int32_t *restrict x, int r,
+                  int32_t a, int prefer_behind, int L)
+{
+    for (int i = 0; i < L; i++) {
+        const int behind = prefer_behind ? v[i] <= x[i] : v[i] < x[i];
+        v[i] = pick(behind, v[i], x[i]) + a;
+        q[i] = pick(behind, q[i], r);
+    }
+}
+
+/* take_over_all for every pace when the prices lie on a line (line_costs): the lowest
+ * price from a slower pace is carried up the paces, from a faster one down, so each
+ * node's best is the lower of the two (ties to the slower, the lower pace) against its
+ * own (ties to its own); the same values and paces, in 4 P passes instead of P x P */
+INLINE void take_over_line(Tile *tiles, int P, int L, const int32_t *adj)
+{
+    Tile *top = &tiles[P - 1];
+    for (int i = 0; i < L; i++) { /* nothing faster than the fastest pace */
+        top->bm[i] = top->bh[i] = INT32_MAX;
+        top->bmq[i] = top->bhq[i] = P - 1;
+    }
+    for (int p = P - 2; p >= 0; p--) {
+        Tile *t = &tiles[p];
+        const Tile *u = &tiles[p + 1];
+        memcpy(t->bm, u->bm, sizeof(int32_t) * (size_t)L);
+        memcpy(t->bmq, u->bmq, sizeof(int32_t) * (size_t)L);
+        memcpy(t->bh, u->bh, sizeof(int32_t) * (size_t)L);
+        memcpy(t->bhq, u->bhq, sizeof(int32_t) * (size_t)L);
+        sweep(t->bm, t->bmq, u->mv, p + 1, adj[p], 0, L);
+        sweep(t->bh, t->bhq, u->hv, p + 1, adj[p], 0, L);
+    }
+    int32_t fm[TILE], fmq[TILE], fh[TILE], fhq[TILE]; /* from slower paces */
+    for (int i = 0; i < L; i++) {
+        fm[i] = fh[i] = INT32_MAX;
+        fmq[i] = fhq[i] = 0;
+    }
+    for (int p = 0; p < P; p++) {
+        Tile *t = &tiles[p];
+        if (p > 0) {
+            sweep(fm, fmq, tiles[p - 1].mv, p - 1, adj[p - 1], 1, L);
+            sweep(fh, fhq, tiles[p - 1].hv, p - 1, adj[p - 1], 1, L);
+        }
+        for (int i = 0; i < L; i++) {
+            const int slow_m = fm[i] <= t->bm[i], slow_h = fh[i] <= t->bh[i];
+            const int32_t cm = pick(slow_m, fm[i], t->bm[i]), ch = pick(slow_h, fh[i], t->bh[i]);
+            const int32_t am = pick(slow_m, fmq[i], t->bmq[i]), ah = pick(slow_h, fhq[i], t->bhq[i]);
+            const int lm = cm < t->mv[i], lh = ch < t->hv[i];
+            t->om[i] = pick(lm, cm, t->mv[i]);
+            t->qm[i] = pick(lm, am, p);
+            t->oh[i] = pick(lh, ch, t->hv[i]);
+            t->qh[i] = pick(lh, ah, p);
+        }
+    }
+}
+
 /* sc: (P, K) motion prior; d, c, entry: (n,) matching, hidden and joining costs;
  * pace_cost: (P,); pace_switch: (P, P) [from * P + to], or 0 = paces never exchange.
  * Out: s_m, s_h (advances), flags (bit 0 matched node came from a matched one, bit 1 the
  * hidden node did), paces (pace taken over: matched node low 4 bits, hidden high 4).
  * Returns 0, -1 when P or K is out of the range the outputs can hold, -2 out of memory. */
-CLONES int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t *h,
+WIDE_CLONES int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t *h,
                         const int32_t *d, const int32_t *c, const int32_t *sc, int32_t sw,
                         const int32_t *entry, const int32_t *pace_cost,
                         const int32_t *pace_switch, uint8_t *s_m, uint8_t *s_h,
@@ -154,6 +262,8 @@ CLONES int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t *h,
     if (!tiles)
         return -2;
     const int64_t kk = K < n ? K : n; /* steps s < kk, and s <= j */
+    int32_t adj[MAX_PACES];
+    const int32_t *line = pace_switch && P > 1 && line_costs(P, pace_switch, adj) ? adj : 0;
     for (int64_t b = n; b > 0; b -= TILE) {
         const int64_t a = b > TILE ? b - TILE : 0;
         const int L = (int)(b - a);
@@ -161,30 +271,22 @@ CLONES int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t *h,
             minima(&tiles[p], m + (int64_t)p * n, h + (int64_t)p * n, sc + (int64_t)p * K, a, L, kk);
             combine(&tiles[p], d + a, c + a, entry + a, sw, L);
         }
+        if (line && P > 1)
+            take_over_line(tiles, P, L, line);
         for (int p = 0; p < P; p++) {
             /* each pace may take another's cost at the same node (ties: its own, then the
              * lowest pace); a node keeps its own advance and origin, which a backtrace
              * reads at the pace it took over (stream.backtrace) */
-            int32_t om[TILE], oh[TILE], qm[TILE], qh[TILE];
-            const Tile *own = &tiles[p];
-            for (int i = 0; i < L; i++) {
-                om[i] = own->mv[i];
-                oh[i] = own->hv[i];
-                qm[i] = qh[i] = p;
-            }
-            if (pace_switch && P > 1) {
-                for (int q = 0; q < P; q++) {
-                    const int32_t w = pace_switch[q * P + p];
-                    const int32_t *restrict xm = tiles[q].mv, *restrict xh = tiles[q].hv;
-                    for (int i = 0; i < L; i++) {
-                        const int32_t cm = xm[i] + w, ch = xh[i] + w;
-                        const int lm = cm < om[i], lh = ch < oh[i];
-                        om[i] = pick(lm, cm, om[i]);
-                        qm[i] = pick(lm, q, qm[i]);
-                        oh[i] = pick(lh, ch, oh[i]);
-                        qh[i] = pick(lh, q, qh[i]);
-                    }
+            Tile *own = &tiles[p];
+            int32_t *om = own->om, *oh = own->oh, *qm = own->qm, *qh = own->qh;
+            if (!line) {
+                for (int i = 0; i < L; i++) {
+                    om[i] = own->mv[i];
+                    oh[i] = own->hv[i];
+                    qm[i] = qh[i] = p;
                 }
+                if (pace_switch && P > 1)
+                    take_over_all(tiles, P, p, L, pace_switch, om, oh, qm, qh);
             }
             const int64_t at = (int64_t)p * n + a;
             const int32_t pc = pace_cost[p];
@@ -244,7 +346,7 @@ DOT_OF(dot_i8, int8_t)
 /* out[i] = rows[at[i]] . w for uint8 rows of D values (at = 0: rows 0 .. count - 1): the
  * route's 8-bit codes against the query (route_vectors.cos), read once, never converted
  * to a float copy. */
-CLONES void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at, int64_t count,
+WIDE_CLONES void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at, int64_t count,
                           const int16_t *w, int64_t *out)
 {
     for (int64_t i = 0; i < count; i++)
@@ -380,10 +482,40 @@ CLONES int64_t intoer_hidden_step(int P, int64_t S, const int64_t *starts, const
             w[p * X + i] = wrap_add(mn, add[p]);
         }
     }
-    /* the pace take-over, one pass over the breakpoints per pair of paces, then the cap */
+    /* the pace take-over (one pass per pair of paces, or two sweeps when the prices lie
+     * on a line: line_costs), then the cap */
+    int32_t adj[MAX_PACES];
+    const int line = sw && P > 1 && line_costs(P, sw, adj);
+    if (line) {
+        /* down from the fastest: o[p] = min over q >= p of w[q] + sw(q, p) */
+        memcpy(vo + (int64_t)(P - 1) * ostride, w + (int64_t)(P - 1) * X, sizeof(int32_t) * (size_t)X);
+        for (int p = P - 2; p >= 0; p--) {
+            int32_t *restrict o = vo + (int64_t)p * ostride;
+            const int32_t *restrict up = vo + (int64_t)(p + 1) * ostride, *restrict wp = w + (int64_t)p * X;
+            const int32_t a = adj[p];
+            for (int64_t i = 0; i < X; i++) {
+                const int32_t c = wrap_add(up[i], a);
+                o[i] = c < wp[i] ? c : wp[i];
+            }
+        }
+        /* up from the slowest, carried in w's row 0: w[0] <- min over q <= p */
+        int32_t *restrict f = w;
+        for (int p = 1; p < P; p++) {
+            int32_t *restrict o = vo + (int64_t)p * ostride;
+            const int32_t *restrict wp = w + (int64_t)p * X;
+            const int32_t a = adj[p - 1];
+            for (int64_t i = 0; i < X; i++) {
+                const int32_t c = wrap_add(f[i], a);
+                f[i] = c < wp[i] ? c : wp[i];
+                o[i] = f[i] < o[i] ? f[i] : o[i];
+            }
+        }
+    }
     for (int p = 0; p < P; p++) {
         int32_t *restrict o = vo + (int64_t)p * ostride;
-        if (sw && P > 1) {
+        if (line) {
+            /* done above */
+        } else if (sw && P > 1) {
             const int32_t s0 = sw[0 * P + p];
             for (int64_t i = 0; i < X; i++)
                 o[i] = wrap_add(w[i], s0);

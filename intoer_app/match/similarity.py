@@ -63,6 +63,9 @@ class RunningStandardizer:
         self.prior_mean = np.asarray(prior_mean, np.float64)
         self.prior_var = np.asarray(prior_std, np.float64) ** 2
         self.n0 = float(prior_frames)
+        # the prior's sums, the same every frame (each frame's arithmetic is unchanged)
+        self._n0_mean = self.n0 * self.prior_mean
+        self._n0_var = self.n0 * self.prior_var
         self.n = 0
         self._mean = np.zeros_like(self.prior_mean)
         self._m2 = np.zeros_like(self.prior_mean)
@@ -72,7 +75,11 @@ class RunningStandardizer:
 
         Pooling treats the prior as n0 frames with mean ``prior_mean`` and variance
         ``prior_var``; the pooled variance includes the between-group term, so a query
-        whose mean has drifted away from the route's is not under-dispersed.
+        whose mean has drifted away from the route's is not under-dispersed. Computed
+        in place, in the order of ``(n0 m0 + n m) / (n0 + n)`` and
+        ``n0 v0 + M2 + (m - m0)^2 n0 n / (n0 + n)``: one frame's statistics are 8192
+        values of a dozen operations, about a tenth of a frame's matching on a short
+        route.
         """
         n, n0 = self.n, self.n0
         if n == 0:
@@ -81,10 +88,19 @@ class RunningStandardizer:
             var = self._m2 / n
             return self._mean.astype(np.float32), np.sqrt(var).astype(np.float32)
         tot = n0 + n
-        mean = (n0 * self.prior_mean + n * self._mean) / tot
-        delta = self._mean - self.prior_mean
-        m2 = n0 * self.prior_var + self._m2 + delta**2 * n0 * n / tot
-        return mean.astype(np.float32), np.sqrt(m2 / tot).astype(np.float32)
+        mean = np.multiply(self._mean, n)
+        np.add(self._n0_mean, mean, out=mean)
+        mean /= tot
+        between = np.subtract(self._mean, self.prior_mean)
+        np.square(between, out=between)
+        between *= n0
+        between *= n
+        between /= tot
+        m2 = np.add(self._n0_var, self._m2)
+        m2 += between
+        m2 /= tot
+        np.sqrt(m2, out=m2)
+        return mean.astype(np.float32), m2.astype(np.float32)
 
     def update(self, x: np.ndarray) -> None:
         """Welford's update with one frame."""
@@ -92,7 +108,9 @@ class RunningStandardizer:
         self.n += 1
         d = x - self._mean
         self._mean += d / self.n
-        self._m2 += d * (x - self._mean)
+        after = np.subtract(x, self._mean)
+        after *= d
+        self._m2 += after
 
     def push(self, x: np.ndarray) -> np.ndarray:
         """Standardize ``x`` with past frames only (L2-normalized), then learn from it."""

@@ -265,7 +265,9 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
         over = np.empty(m.shape, bool)
         for x, bit in ((m, JUMP_M), (h, JUMP_H)):
             np.greater(x, relocalize, out=over)
-            flags[over] |= np.uint8(bit)
+            # |= bit where over, as whole-row arithmetic (a boolean-mask assignment took
+            # 0.7 ms on a 9 x 12,000 row)
+            np.bitwise_or(flags, over.view(np.uint8) * np.uint8(bit), out=flags)
             np.minimum(x, relocalize, out=x)
     return StreamState(m, h, st.base + lo), Pointers(s_m, s_h, flags, paces, came_from)
 
