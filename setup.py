@@ -10,5 +10,8 @@ from setuptools import Extension, setup
 # 30-45 % slower (gp200 0.18 -> 0.12 ms a call without it). The loops need no wrapping:
 # the step's sums stay below 2^31 by construction (costs capped at 2^29, every setting
 # bounded), and the off-route row wraps its sums explicitly, in unsigned arithmetic.
+# -ffp-contract=off: no fused multiply-add (a Raspberry Pi's default), so the query's
+# statistics round as numpy's do, to the bit; -fno-math-errno lets sqrt vectorize.
 setup(ext_modules=[Extension("intoer_app.match._kernel", ["intoer_app/match/_kernel.c"],
-                             extra_compile_args=["-O3", "-fno-wrapv"], optional=True)])
+                             extra_compile_args=["-O3", "-fno-wrapv", "-ffp-contract=off", "-fno-math-errno"],
+                             libraries=["m"], optional=True)])

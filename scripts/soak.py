@@ -93,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         stats = loop.run()
     finally:
         done.set()
+        th.join()  # its last line out whole before the summary (two threads' prints interleaved)
     rss1 = rss_mb()[0]
     out = {"frames": stats.captured, "localized": stats.localized, "dropped": stats.dropped,
            "wall_s": round(stats.wall_s, 1), "rss_start_mb": rss0, "rss_end_mb": rss1,

@@ -10,6 +10,7 @@ import pytest
 from intoer_app.match import kernel, stream
 from intoer_app.match.hidden_row import HiddenRow
 from intoer_app.match.route_vectors import _float_dots, _top
+from intoer_app.match.similarity import RunningStandardizer
 
 needs_kernel = pytest.mark.skipif(not kernel.available(), reason="the compiled step was not built "
                                   "(no C compiler at install, or INTOER_KERNEL=numpy)")
@@ -187,3 +188,76 @@ def test_the_sparse_matcher_answers_the_same_with_and_without_the_compiled_parts
     monkeypatch.setattr(kernel, "available", lambda: False)
     assert walk() == compiled
     assert sum(r[0] is None for r in compiled) >= 20  # the detour is there to be answered
+
+
+@needs_kernel
+@pytest.mark.parametrize("n0,dim", [(10.0, 8192), (0.0, 9), (2.5, 1)])
+def test_compiled_query_statistics_are_numpys_to_the_bit(n0, dim, monkeypatch):
+    """``RunningStandardizer.push`` through the C pass against numpy's stats, standardize
+    and update: the same standardized frame and the same Welford state, frame after frame
+    (a near-zero std hits the floor, the first frame uses the prior alone)."""
+    rng = np.random.default_rng(int(n0 * 10) + dim)
+    mean, std = rng.normal(0, 1, dim).astype(np.float32), rng.uniform(0.1, 2.0, dim).astype(np.float32)
+    std[0] = 1e-9
+    compiled, plain = RunningStandardizer(mean, std, n0), RunningStandardizer(mean, std, n0)
+    for t in range(40):
+        x = (rng.normal(1.0, 3.0, dim) * rng.uniform(0.1, 10.0)).astype(np.float32)
+        got = compiled.push(x)
+        with monkeypatch.context() as numpy_only:
+            numpy_only.setattr(kernel, "available", lambda: False)
+            want = plain.push(x)
+        np.testing.assert_array_equal(got, want, err_msg=f"frame {t}")
+        np.testing.assert_array_equal(compiled._mean, plain._mean)
+        np.testing.assert_array_equal(compiled._m2, plain._m2)
+    assert compiled.n == plain.n == 40
+
+
+@needs_kernel
+def test_compiled_layout_is_numpys(monkeypatch):
+    """``online.spans_layout`` with the compiled join against numpy's, on spans that
+    overlap, nest, lie less than / exactly / more than k apart, and reach past the route
+    or are empty; and every column of every span is in the layout, with k blockers
+    between runs."""
+    from intoer_app.match.online import spans_layout
+
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        n, k = int(rng.integers(1, 400)), int(rng.integers(1, 25))
+        count = int(rng.integers(1, 30))
+        starts = rng.integers(-20, n + 20, count)
+        ends = starts + rng.integers(-3, 40, count)
+        got = spans_layout(starts, ends, k, n)
+        with monkeypatch.context() as numpy_only:
+            numpy_only.setattr(kernel, "available", lambda: False)
+            want = spans_layout(starts, ends, k, n)
+        np.testing.assert_array_equal(got, want, err_msg=f"trial {trial}")
+        assert got.dtype == np.int64
+        cols = got[got >= 0]
+        assert np.all(np.diff(cols) > 0)
+        covered = {c for a, b in zip(np.clip(starts, 0, n), np.clip(ends, 0, n)) for c in range(a, b)}
+        assert covered <= set(cols.tolist())
+        gaps = np.flatnonzero(np.diff(cols) > 1)
+        assert (got < 0).sum() == k * gaps.size
+
+
+@needs_kernel
+def test_compiled_16_bit_query_is_numpys(monkeypatch):
+    """``route_vectors.quantize16`` through C against numpy: the same int16 values and
+    scale, with a per-value float32 scale or without, ties to even, all zeros, empty."""
+    from intoer_app.match.route_vectors import quantize16
+
+    rng = np.random.default_rng(11)
+    cases = [(np.array([32767.0, 2.5, 3.5, -2.5, -3.5, 0.5], np.float32), None),
+             (np.zeros(8, np.float32), None), (np.zeros(0, np.float32), None)]
+    for t in range(60):
+        d = int(rng.integers(1, 9000))
+        x = (rng.normal(0, 1, d) * 10 ** rng.uniform(-6, 3)).astype(np.float32)
+        cases.append((x, rng.uniform(0, 5, d).astype(np.float32) if t % 2 else None))
+    for x, scale in cases:
+        got = quantize16(x, scale)
+        with monkeypatch.context() as numpy_only:
+            numpy_only.setattr(kernel, "available", lambda: False)
+            want = quantize16(x, scale)
+        np.testing.assert_array_equal(got[0], want[0])
+        assert got[0].dtype == np.int16 and got[1] == want[1]
+    assert quantize16(cases[0][0])[0][1:].tolist() == [2, 4, -2, -4, 0]

@@ -17,6 +17,8 @@
 #include <limits.h>
 #include <stdlib.h>
 #include <string.h>
+#include <math.h>
+#include <float.h>
 
 #define BIG ((int32_t)1 << 29)
 
@@ -654,4 +656,111 @@ void intoer_gather(int P, int64_t L, const int64_t *real, int64_t S, const int64
         }
         held[i] = (uint8_t)found;
     }
+}
+
+/* ---- the query's running statistics (similarity.RunningStandardizer.push) ----
+ * One frame x (D floats): standardized with the statistics of the frames before it (the
+ * prior's n0 pseudo-frames pooled with the n frames seen), then learnt from (Welford).
+ * Every value is computed with the operations numpy's code does, in its order, in IEEE
+ * double and float (the library is built with -ffp-contract=off, so no fused
+ * multiply-add changes a rounding), so the two agree to the bit (tests/test_match_kernel
+ * .py). Out: zu = (x - mean) / max(std, eps), not yet of unit length (numpy normalizes
+ * it: its summation order is its own). mean, m2 (the Welford state) are updated in place;
+ * n is the count before this frame. */
+INLINE void standardize_learn(int64_t D, const float *restrict x, const float *restrict mu,
+                              const float *restrict sd, float eps, double n1, double *restrict mean,
+                              double *restrict m2, float *restrict zu)
+{
+    for (int64_t i = 0; i < D; i++) {
+        const float s = sd[i];
+        zu[i] = (x[i] - mu[i]) / (s != s || s > eps ? s : eps); /* np.maximum keeps a NaN */
+        const double xi = (double)x[i], d = xi - mean[i];
+        const double after = mean[i] + d / n1;
+        mean[i] = after;
+        m2[i] += (xi - after) * d;
+    }
+}
+
+/* mean and std of the pooled prior and frames, per dimension, as numpy computes them */
+CLONES void intoer_standardize(int64_t D, const float *x, double n0, int64_t n, const double *prior_mean,
+                               const double *prior_var, const double *n0_mean, const double *n0_var,
+                               double *mean, double *m2, float eps, float *zu)
+{
+    const double dn = (double)n, tot = n0 + dn, n1 = (double)(n + 1);
+    float mu[1024], sd[1024]; /* a block of the frame's statistics, as float */
+    for (int64_t a = 0; a < D; a += 1024) {
+        const int64_t L = D - a < 1024 ? D - a : 1024;
+        const double *pm = prior_mean + a, *pv = prior_var + a, *nm = n0_mean + a, *nv = n0_var + a;
+        const double *me = mean + a, *mm = m2 + a;
+        if (n == 0) {
+            for (int64_t i = 0; i < L; i++) {
+                mu[i] = (float)pm[i];
+                sd[i] = (float)sqrt(pv[i]);
+            }
+        } else if (n0 == 0.0) {
+            for (int64_t i = 0; i < L; i++) {
+                mu[i] = (float)me[i];
+                sd[i] = (float)sqrt(mm[i] / dn);
+            }
+        } else {
+            for (int64_t i = 0; i < L; i++) {
+                const double delta = me[i] - pm[i];
+                const double between = ((delta * delta) * n0) * dn / tot;
+                mu[i] = (float)((nm[i] + me[i] * dn) / tot);
+                sd[i] = (float)sqrt(((nv[i] + mm[i]) + between) / tot);
+            }
+        }
+        standardize_learn(L, x + a, mu, sd, eps, n1, mean + a, m2 + a, zu + a);
+    }
+}
+
+/* ---- the step's layout (online.spans_layout) ----
+ * Column spans [a[i], b[i]) sorted by a (clipped, none empty) -> the compact layout: spans
+ * less than k columns apart joined into runs, each run's columns in order, k blockers
+ * (-1) between runs. Writes out (at most cap values) and returns its length. */
+int64_t intoer_spans_layout(int64_t S, const int64_t *a, const int64_t *b, int64_t k, int64_t *out,
+                            int64_t cap)
+{
+    int64_t total = 0;
+    for (int64_t i = 0; i < S;) {
+        const int64_t lo = a[i];
+        int64_t hi = b[i++];
+        while (i < S && a[i] - hi < k) { /* a gap of k or more columns: a separate run */
+            hi = b[i] > hi ? b[i] : hi;
+            i++;
+        }
+        if (total > 0) {
+            for (int64_t j = 0; j < k && total < cap; j++)
+                out[total++] = -1;
+            if (total >= cap)
+                return -1;
+        }
+        if (total + (hi - lo) > cap)
+            return -1;
+        for (int64_t c = lo; c < hi; c++)
+            out[total++] = c;
+    }
+    return total;
+}
+
+/* ---- a query vector in 16 bits (route_vectors.quantize16) ----
+ * v = x (float), or scale[i] * x[i] as a float product when scale is given, read as
+ * doubles: q = rint(v * s) with s = 32767 / max |v| (1 when that is 0 or not finite), as
+ * numpy's float64 arithmetic has it (rint: to nearest, ties to even). Returns s. */
+CLONES double intoer_quantize16(int64_t D, const float *x, const float *scale, int16_t *q)
+{
+    double top = 0.0;
+    int finite = 1;
+    for (int64_t i = 0; i < D; i++) {
+        const double v = scale ? (double)(scale[i] * x[i]) : (double)x[i];
+        const double a = fabs(v);
+        finite &= a <= DBL_MAX;
+        top = a > top ? a : top;
+    }
+    const double s = finite && top > 0.0 ? 32767.0 / top : 1.0;
+    for (int64_t i = 0; i < D; i++) {
+        const double v = scale ? (double)(scale[i] * x[i]) : (double)x[i];
+        q[i] = (int16_t)rint(v * s); /* to nearest, ties to even: the default mode */
+    }
+    return s;
 }

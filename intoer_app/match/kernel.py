@@ -11,6 +11,11 @@ tie-breaking in one pass each, so the answers are the numpy ones
   (``hidden_row.HiddenRow``), merges of sorted breakpoints;
 - ``gather``: the previous row laid out on the new step's columns
   (``online.OnlineFlowMatcher._gather``);
+- ``quantize16``: a query vector in 16 bits for the dot loops (``route_vectors.quantize16``);
+- ``spans_layout``: the step's columns from the spans it needs
+  (``online.spans_layout``), after numpy's sort;
+- ``standardize``: the query's running statistics, applied and then learnt from
+  (``similarity.RunningStandardizer.push``), in double and float to the bit;
 - ``dot_u8``, ``dot_i8``, ``top_i8``: the route's 8-bit codes, its principal axes and its
   index against a query quantized to 16 bits (``route_vectors``), read once where numpy
   makes a float copy first; exact integer sums (numpy's float32 BLAS sums of the same
@@ -40,6 +45,9 @@ _SIGNATURES = {  # C function: (return type, argument types), as _kernel.c decla
     "intoer_hidden_fold": (_I64, [_INT, _I64, _P, _P, _I64, _I64, _P, _P, _I64, _P, _P, _P, _I64]),
     "intoer_hidden_offer": (None, [_INT, _I64, _P, _P, _I64, _P, _P, _P, ctypes.c_uint8]),
     "intoer_gather": (None, [_INT, _I64, _P, _I64, _P, _P, _I64, _P, _P, _P, _C32, _P, _P, _P]),
+    "intoer_quantize16": (ctypes.c_double, [_I64, _P, _P, _P]),
+    "intoer_spans_layout": (_I64, [_I64, _P, _P, _I64, _P, _I64]),
+    "intoer_standardize": (None, [_I64, _P, ctypes.c_double, _I64, _P, _P, _P, _P, _P, _P, ctypes.c_float, _P]),
 }
 
 
@@ -228,3 +236,46 @@ def gather(real: np.ndarray, starts: np.ndarray, values: np.ndarray, have: np.nd
     _LIB.intoer_gather(n_p, real.size, _ptr(real), s, _ptr(starts), _ptr(values), have.size, _ptr(have),
                        _ptr(pm), _ptr(ph), int(cap), _ptr(m), _ptr(h), _ptr(held))
     return m, h, held
+
+
+def standardize(x: np.ndarray, n0: float, n: int, prior_mean: np.ndarray, prior_var: np.ndarray,
+                n0_mean: np.ndarray, n0_var: np.ndarray, mean: np.ndarray, m2: np.ndarray,
+                eps: np.float32) -> np.ndarray:
+    """``RunningStandardizer``'s ``stats``, ``standardize`` up to the unit length, and
+    ``update``, in one pass in C: the frame ``x`` (float32) standardized with the
+    statistics of the ``n`` frames before it, not yet normalized; ``mean`` and ``m2``
+    (contiguous float64, the Welford state) take the frame in place."""
+    x = np.ascontiguousarray(x, np.float32)
+    d = x.size
+    arrays = (prior_mean, prior_var, n0_mean, n0_var, mean, m2)
+    if any(a.dtype != np.float64 or not a.flags.c_contiguous or a.shape != (d,) for a in arrays):
+        raise ValueError("compiled standardize: the statistics must be contiguous float64 of the frame's size")
+    zu = np.empty(d, np.float32)
+    _LIB.intoer_standardize(d, _ptr(x), float(n0), int(n), *(_ptr(a) for a in arrays), float(eps), _ptr(zu))
+    return zu
+
+
+def spans_layout(a: np.ndarray, b: np.ndarray, k: int) -> np.ndarray:
+    """``online.spans_layout`` after its sort, in C: the spans ``[a[i], b[i])`` (sorted by
+    ``a``, clipped, none empty) joined into runs, ``k`` blockers (-1) between runs."""
+    a, b = np.ascontiguousarray(a, np.int64), np.ascontiguousarray(b, np.int64)
+    if a.shape != b.shape or a.ndim != 1:
+        raise ValueError("compiled layout: the spans' starts and ends do not agree")
+    cap = int((b - a).sum()) + int(k) * a.size  # the spans' total width bounds their union
+    out = np.empty(cap, np.int64)
+    total = _LIB.intoer_spans_layout(a.size, _ptr(a), _ptr(b), int(k), _ptr(out), cap)
+    if total < 0:
+        raise ValueError("compiled layout: the spans are not sorted, clipped and non-empty")
+    return out[:total]
+
+
+def quantize16(x: np.ndarray, scale: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """``route_vectors.quantize16`` of float32 ``x`` (times float32 ``scale``) in C."""
+    x = np.ascontiguousarray(x, np.float32)
+    if scale is not None:
+        scale = np.ascontiguousarray(scale, np.float32)
+        if scale.shape != x.shape:
+            raise ValueError("compiled quantize16: the vector and its scale do not agree")
+    q = np.empty(x.size, np.int16)
+    s = _LIB.intoer_quantize16(x.size, _ptr(x), None if scale is None else _ptr(scale), _ptr(q))
+    return q, float(s)

@@ -479,6 +479,8 @@ def spans_layout(starts: np.ndarray, ends: np.ndarray, k: int, n: int) -> np.nda
     if a.size == 0:
         return np.zeros(0, np.int64)
     order = np.argsort(a, kind="stable")
+    if kernel.available():
+        return kernel.spans_layout(a[order], b[order], k)
     a, b = a[order], np.maximum.accumulate(b[order])
     new_run = np.ones(a.size, bool)
     new_run[1:] = a[1:] - b[:-1] >= k  # a gap of k or more columns: a separate run

@@ -186,7 +186,7 @@ class RouteVectors:
         norm = self.norm if at is None else self.norm[at]
         if self.rows.dtype != np.uint8:
             return (base + _float_dots(self.rows, at, (self.b * zq).astype(np.float32))) / norm
-        wq, s = quantize16(self.b * zq)
+        wq, s = quantize16(zq, self.b)
         dots = kernel.dot_u8(self.rows, at, wq) if kernel.available() else _float_dots(self.rows, at, wq)
         return ((dots / s + base) / norm).astype(np.float32)
 
@@ -233,9 +233,16 @@ class RouteVectors:
         return self._index8.astype(np.float32)
 
 
-def quantize16(v: np.ndarray) -> tuple[np.ndarray, float]:
-    """``v`` as int16 ``q`` and the scale ``s`` with ``v ~ q / s`` (the largest value at
-    32767: a step of 1 / 65534 of the range)."""
+def quantize16(v: np.ndarray, scale: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """``v`` (times ``scale``, as a float32 product, when given) as int16 ``q`` and the
+    scale ``s`` with ``v ~ q / s`` (the largest value at 32767: a step of 1 / 65534 of the
+    range). Float32 vectors of the query's length go through one compiled pass
+    (``kernel.quantize16``, the same integers) instead of six numpy passes."""
+    if kernel.available() and isinstance(v, np.ndarray) and v.dtype == np.float32 and v.ndim == 1 \
+            and (scale is None or (scale.dtype == np.float32 and scale.shape == v.shape)):
+        return kernel.quantize16(v, scale)
+    if scale is not None:
+        v = scale * v
     v = np.asarray(v, np.float64)
     top = float(np.max(np.abs(v))) if v.size else 0.0
     s = _Q16 / top if np.isfinite(top) and top > 0 else 1.0

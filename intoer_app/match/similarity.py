@@ -29,7 +29,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from intoer_app.match import kernel
+
 _EPS = 1e-6
+_EPS32 = np.float32(_EPS)  # what np.maximum(float32 std, _EPS) compares with
 
 
 def l2_normalize(x: np.ndarray) -> np.ndarray:
@@ -113,7 +116,15 @@ class RunningStandardizer:
         self._m2 += after
 
     def push(self, x: np.ndarray) -> np.ndarray:
-        """Standardize ``x`` with past frames only (L2-normalized), then learn from it."""
+        """Standardize ``x`` with past frames only (L2-normalized), then learn from it.
+        With the compiled loops, the statistics, the standardization and the update are
+        one pass over the frame (``kernel.standardize``, the same bits): in numpy they are
+        two dozen passes over 8192 values, 0.1-0.2 ms of a frame."""
+        if kernel.available() and isinstance(x, np.ndarray) and x.dtype == np.float32 and x.ndim == 1:
+            zu = kernel.standardize(x, self.n0, self.n, self.prior_mean, self.prior_var, self._n0_mean,
+                                    self._n0_var, self._mean, self._m2, _EPS32)
+            self.n += 1
+            return l2_normalize(zu[None, :])[0]
         mean, std = self.stats()
         z = standardize(x[None, :], mean, std)[0]
         self.update(x)
