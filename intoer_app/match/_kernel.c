@@ -1,10 +1,13 @@
-/* The streaming step's inner loop (stream._step_columns), compiled.
+/* The matcher's per-frame loops (match/kernel.py lists them), compiled; first the
+ * streaming step's inner loop (stream._step_columns).
  *
  * Built by the package install when a C compiler is there (setup.py, optional) and
- * loaded with ctypes by match/kernel.py; without it the numpy step runs, with the same
- * answers: every cost is an integer and every tie breaks as the numpy code breaks it
- * (tests/test_match_kernel.py compares the two on random rows). Plain C, no Python
- * headers, so a board without python3-dev still builds it.
+ * loaded with ctypes by match/kernel.py; without it the numpy code runs, with the same
+ * answers: every cost is an integer and every tie breaks as the numpy code breaks it,
+ * and the two loops in floating point (the query's statistics, its 16-bit vector) do
+ * numpy's IEEE operations in numpy's order, built without fused multiply-adds
+ * (tests/test_match_kernel.py compares each with numpy). Plain C, no Python headers, so
+ * a board without python3-dev still builds it.
  *
  * One query row over P pace tracks and n route columns, in place: m and h (P x n,
  * row-major) hold the previous row's matched and hidden path costs on entry and the new
