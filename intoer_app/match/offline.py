@@ -13,7 +13,7 @@ import numpy as np
 
 from intoer_app.match.base import check_query, check_route
 from intoer_app.match.flow import DPResult, FlowPath, solve_dp_paces, solve_ortools
-from intoer_app.match.hidden_cost import auto_hidden_cost
+from intoer_app.match.hidden_cost import far_cosine_spread
 from intoer_app.match.online import confidence_from_margins
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
@@ -28,11 +28,9 @@ from intoer_app.match.similarity import (
 
 
 def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray) -> float:
-    """The fixed ``c`` if given, else the route-derived one."""
-    if params.c != "auto":
-        return float(params.c)
-    return auto_hidden_cost(route_z, params.c_kappa, floor=params.c_floor, ceil=params.c_ceil,
-                            short=params.c_short)
+    """The fixed ``c`` if given, else the route-derived one (``FlowParams.hidden_cost``;
+    the route's spread measured only when it is needed)."""
+    return params.hidden_cost(far_cosine_spread(route_z) if params.c == "auto" else None)
 
 
 def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,

@@ -43,7 +43,6 @@ import numpy as np
 
 from intoer_app.match import kernel
 from intoer_app.match.base import check_query, check_route_rows
-from intoer_app.match.hidden_cost import hidden_cost_from_spread
 from intoer_app.match.hidden_row import HiddenRow, sorted_union
 from intoer_app.match.route_vectors import CodeMap, RouteIndex, RouteVectors
 from intoer_app.match.params import FlowParams
@@ -169,8 +168,7 @@ class OnlineFlowMatcher:
         self.params = p = params or FlowParams()
         rows = check_route_rows(route_desc, route_mean, route_std)
         self.route = RouteVectors(rows, route_mean, route_std, code_map, prepared)
-        self.c = float(p.c) if p.c != "auto" else hidden_cost_from_spread(
-            self.route.spread, p.c_kappa, p.c_floor, p.c_ceil, p.c_short)
+        self.c = p.hidden_cost(self.route.spread)
         self.axis = RouteAxis(len(self.route), route_times if p.fill_gaps else None, p.gap_factor,
                               p.max_fill_s)
         n = self.axis.frame_of.size

@@ -14,7 +14,7 @@ import numpy as np
 
 from intoer_app.config import check_fields, setting
 from intoer_app.errors import ConfigError
-from intoer_app.match.hidden_cost import C_CEIL, C_FLOOR, C_SHORT, KAPPA
+from intoer_app.match.hidden_cost import C_CEIL, C_FLOOR, C_SHORT, KAPPA, hidden_cost_from_spread
 from intoer_app.match.route_axis import GAP_FACTOR, MAX_FILL_S
 from intoer_app.match.route_entry import FIX_CONFIDENCE, OFF_CONFIDENCE
 
@@ -293,6 +293,14 @@ class FlowParams:
             raise ConfigError(f"[match] c_floor ({self.c_floor}) must not be above c_ceil ({self.c_ceil})")
         if self.solver == "dp" and self.f != 1:
             raise ConfigError("[match] solver 'dp' needs f == 1")
+
+    def hidden_cost(self, spread: float | None) -> float:
+        """``c`` for a route whose far-frame cosine spread is ``spread`` (None: too short
+        to measure): the fixed value, or the ``c = "auto"`` rule within its declared
+        bounds. The one place both matchers resolve it."""
+        if self.c != "auto":
+            return float(self.c)
+        return hidden_cost_from_spread(spread, self.c_kappa, self.c_floor, self.c_ceil, self.c_short)
 
     def step_costs(self, novelty: np.ndarray | None = None) -> list:
         """Per-step matching->matching edge costs (k+1,), one array per pace hypothesis;
