@@ -276,7 +276,7 @@ WIDE_CLONES int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t
             minima(&tiles[p], m + (int64_t)p * n, h + (int64_t)p * n, sc + (int64_t)p * K, a, L, kk);
             combine(&tiles[p], d + a, c + a, entry + a, sw, L);
         }
-        if (line && P > 1)
+        if (line) /* only set for two paces or more */
             take_over_line(tiles, P, L, line);
         for (int p = 0; p < P; p++) {
             /* each pace may take another's cost at the same node (ties: its own, then the
