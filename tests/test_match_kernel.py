@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from intoer_app.match import kernel, stream
+from intoer_app.match import kernel, route_vectors, stream
 from intoer_app.match.hidden_row import HiddenRow
 from intoer_app.match.route_vectors import _float_dots, _top
 from intoer_app.match.similarity import RunningStandardizer
@@ -191,7 +191,7 @@ def test_the_sparse_matcher_answers_the_same_with_and_without_the_compiled_parts
 
 
 @needs_kernel
-@pytest.mark.parametrize("n0,dim", [(10.0, 8192), (0.0, 9), (2.5, 1)])
+@pytest.mark.parametrize("n0,dim", [(10.0, 8192), (0.0, 9), (2.5, 1), (1.0, 1000), (3.0, 129), (0.5, 300)])
 def test_compiled_query_statistics_are_numpys_to_the_bit(n0, dim, monkeypatch):
     """``RunningStandardizer.push`` through the C pass against numpy's stats, standardize
     and update: the same standardized frame and the same Welford state, frame after frame
@@ -261,3 +261,201 @@ def test_compiled_16_bit_query_is_numpys(monkeypatch):
         np.testing.assert_array_equal(got[0], want[0])
         assert got[0].dtype == np.int16 and got[1] == want[1]
     assert quantize16(cases[0][0])[0][1:].tolist() == [2, 4, -2, -4, 0]
+
+
+@needs_kernel
+def test_compiled_margins_are_numpys(monkeypatch):
+    """The answer's confidence through the C terms against numpy's, on rows with ties,
+    blockers, unrecorded columns, answers on and off the route, and a cost for the
+    columns not held: the same confidence to the bit, and each term the same."""
+    from intoer_app.match.online import confidence_from_margins, margin_terms
+
+    rng = np.random.default_rng(11)
+    for trial in range(300):
+        n_p, n = int(rng.integers(1, 10)), int(rng.integers(1, 60))
+        m = rng.integers(0, int(rng.choice([3, 40, 5000])), (n_p, n)).astype(np.int32)
+        h = rng.integers(0, 40, (n_p, n)).astype(np.int32)
+        cols = None if trial % 3 == 0 else np.where(rng.random(n) < 0.2, -1, np.sort(rng.choice(4 * n, n, replace=False)))
+        real = None if trial % 4 == 0 else rng.random(n) < 0.8
+        column = int(rng.choice(np.flatnonzero(cols >= 0))) if cols is not None and (cols >= 0).any() else 0
+        if cols is not None and cols[column] < 0:
+            continue
+        matched, elsewhere = bool(rng.random() < 0.7), None if trial % 2 else int(rng.integers(0, 60))
+        args = (m, h, column, matched, int(rng.integers(1, 5)), 1000, 0.2, real, cols, elsewhere)
+        got = confidence_from_margins(*args)
+        c_terms = kernel.margin_terms(m, h, column, 6, real, cols)
+        with monkeypatch.context() as numpy_only:
+            numpy_only.setattr(kernel, "available", lambda: False)
+            want = confidence_from_margins(*args)
+        assert got == want, f"trial {trial}"
+        assert c_terms[:2] == margin_terms(m, h, column, 6, real, cols)[:2]
+        assert c_terms[4] == margin_terms(m, h, column, 6, real, cols)[4]
+        if c_terms[4]:
+            assert c_terms == margin_terms(m, h, column, 6, real, cols), f"trial {trial}"
+
+
+@needs_kernel
+def test_compiled_prune_keeps_numpys_columns_and_pointers(monkeypatch):
+    """``_prune`` with the compiled pass against numpy's: the same kept columns, costs and
+    newest pointers (compacted in place), the same slots, with and without a cap; and a
+    row where every column is worth keeping gives no new pointers."""
+    from intoer_app.match.online import OnlineFlowMatcher
+
+    rng = np.random.default_rng(12)
+    matcher = OnlineFlowMatcher.__new__(OnlineFlowMatcher)
+    for trial in range(200):
+        n_p, n = int(rng.integers(1, 10)), int(rng.integers(1, 80))
+        matcher._sw, matcher._cap = int(rng.integers(0, 30)), None if trial % 2 else int(rng.integers(5, 60))
+        cols = np.where(rng.random(n) < 0.15, -1, np.arange(n) * 2)
+        m = rng.integers(0, 60, (n_p, n)).astype(np.int32)
+        h = rng.integers(0, 60, (n_p, n)).astype(np.int32)
+        if trial % 10 == 0:
+            m[:] = 0
+            h[:] = 50
+            cols = np.arange(n)
+            matcher._cap = None
+        ahead = rng.integers(0, 20, n).astype(np.int32)
+        ptr_arrays = [rng.integers(0, 255, (n_p, n)).astype(np.uint8) for _ in range(4)]
+
+        def run():
+            st = stream.StreamState(m.copy(), h.copy(), 7, cols)
+            ptr = stream.Pointers(*(a.copy() for a in ptr_arrays), (0, 1, True), cols, np.ones(n, bool))
+            return matcher._prune(st, ahead, ptr)
+
+        got, got_ptr = run()
+        with monkeypatch.context() as numpy_only:
+            numpy_only.setattr(kernel, "available", lambda: False)
+            want, want_ptr = run()
+        for a, b in ((got.m, want.m), (got.h, want.h), (got.cols, want.cols)):
+            np.testing.assert_array_equal(a, b, err_msg=f"trial {trial}")
+        assert got.base == want.base == 7
+        assert (got_ptr is None) == (want_ptr is None), f"trial {trial}"
+        if trial % 10 == 0:
+            assert got_ptr is None and got.cols.size == n
+        if want_ptr is not None:
+            for name in ("s_m", "s_h", "flags", "paces", "slot"):
+                np.testing.assert_array_equal(getattr(got_ptr, name), getattr(want_ptr, name), err_msg=name)
+            assert got_ptr.index_of(int(got.cols[0])) == want_ptr.index_of(int(got.cols[0])) if got.cols.size else True
+
+
+@needs_kernel
+@pytest.mark.parametrize("subdivide", [1, 6])
+def test_compiled_matching_costs_are_numpys_to_the_bit(subdivide, monkeypatch):
+    """A frame's cosines, column costs, matched costs and off-route costs through the C
+    pass against numpy's, on 8-bit route codes: every frame and every sub-column, and
+    layouts of some sub-columns with blockers and some frames, with full and discounted
+    evidence (a repeated view), to the bit."""
+    from intoer_app.match import FlowParams
+    from intoer_app.match.online import OnlineFlowMatcher
+    from intoer_app.match.route_vectors import CodeMap
+
+    rng = np.random.default_rng(13 + subdivide)
+    n, dim = 40, 96
+    codes = rng.integers(0, 256, (n, dim)).astype(np.uint8)
+    cmap = CodeMap(rng.normal(0, 1, dim).astype(np.float32), rng.uniform(0.01, 0.05, dim).astype(np.float32))
+    floats = cmap.lo + codes * cmap.step
+    mean, std = floats.mean(axis=0), floats.std(axis=0) + 1e-3
+    matcher = OnlineFlowMatcher(codes, mean, std, FlowParams(subdivide=subdivide), code_map=cmap)
+    n_sub = matcher._sub.n_sub
+    for trial in range(60):
+        z = rng.normal(0, 1, dim).astype(np.float32)
+        if trial % 5 == 0:  # a query very like one route frame: costs near 0, some clipped
+            z = ((floats[trial % n] - mean) / std).astype(np.float32)
+        z /= np.linalg.norm(z)
+        new = 1.0 if trial % 3 else float(rng.uniform(0, 1))
+        if trial % 2:
+            real, frames = None, None
+        else:
+            real = np.sort(rng.choice(n_sub, min(n_sub, 25), replace=False)).astype(np.int64)
+            real[rng.random(real.size) < 0.2] = -1
+            stepped = real[real >= 0]
+            frames = np.union1d(matcher._sub.lo[stepped], matcher._sub.hi[stepped])
+        got = matcher._matching_costs(z, frames, real, new)
+        with monkeypatch.context() as numpy_only:
+            numpy_only.setattr(kernel, "available", lambda: False)
+            # numpy's dot products as exact integers, as the compiled loop's are (its own
+            # float32 sums round in their last bits: test_compiled_dot_product_...)
+            numpy_only.setattr(route_vectors, "_float_dots", lambda rows, at, w: (
+                rows if at is None else rows[at]).astype(np.int64) @ w.astype(np.int64))
+            want = matcher._matching_costs(z, frames, real, new)
+        for name, a, b in zip(("sim", "col_cost", "d", "hid"), got, want):
+            assert a.dtype == b.dtype, name
+            np.testing.assert_array_equal(a, b, err_msg=f"{name}, trial {trial}")
+        assert (got[2] < stream.BIG).any()  # some matched nodes are within reach
+
+
+@needs_kernel
+def test_compiled_settle_is_numpys(monkeypatch):
+    """The new row made relative and capped, with its flags, through the C pass against
+    numpy's; and the cheapest nodes of the row it leaves (``StreamState.best``)."""
+    rng = np.random.default_rng(14)
+    for trial in range(200):
+        n_p, n = int(rng.integers(1, 10)), int(rng.integers(1, 70))
+        m = rng.integers(3, int(rng.choice([6, 50, 3000])), (n_p, n)).astype(np.int32)
+        h = rng.integers(3, 50, (n_p, n)).astype(np.int32)
+        flags = rng.integers(0, 4, (n_p, n)).astype(np.uint8)
+        cap = None if trial % 3 == 0 else int(rng.integers(0, 40))
+        runs = []
+        for compiled in (True, False):
+            with monkeypatch.context() as ctx:
+                if not compiled:
+                    ctx.setattr(kernel, "available", lambda: False)
+                mm, hh, ff = m.copy(), h.copy(), flags.copy()
+                lo = stream.settle(mm, hh, ff, cap)
+                runs.append((lo, mm, hh, ff, stream.StreamState(mm, hh).best(), stream.StreamState(m, h).best()))
+        (lo, mm, hh, ff, b1, b2), (lo_, mm_, hh_, ff_, b1_, b2_) = runs
+        assert lo == lo_ == min(int(m.min()), int(h.min()))
+        for a, b in ((mm, mm_), (hh, hh_), (ff, ff_)):
+            np.testing.assert_array_equal(a, b, err_msg=f"trial {trial}")
+        assert b1 == b1_ and b2 == b2_, f"trial {trial}"
+    assert (ff & (stream.JUMP_M | stream.JUMP_H)).any()  # the cap was reached somewhere
+
+
+@needs_kernel
+@pytest.mark.parametrize("subdivide", [1, 6])
+def test_compiled_motion_prior_is_numpys(subdivide, monkeypatch):
+    """The frame's motion prior through the C pass against numpy's ``expected_steps`` and
+    ``step_costs``: frame gaps from none to far beyond the longest step, repeated and
+    new views, standing or not, to the bit and at the same width."""
+    from intoer_app.match import FlowParams
+    from intoer_app.match.online import OnlineFlowMatcher
+
+    rng = np.random.default_rng(15)
+    route = rng.normal(0, 1, (30, 16)).astype(np.float32)
+    matcher = OnlineFlowMatcher(route, route.mean(axis=0), route.std(axis=0) + 0.1,
+                                FlowParams(subdivide=subdivide, still_stand=0.3))
+    widths = set()
+    for trial in range(300):
+        dt = float(rng.choice([0.0, -0.1, rng.uniform(0, 0.3), rng.uniform(0, 3), rng.uniform(5, 80)]))
+        spacing = float(rng.choice([1.0, rng.uniform(0.05, 2.0)]))
+        novelty_, standing_ = float(rng.choice([1.0, 0.0, rng.uniform(0, 1)])), bool(trial % 2)
+        got = matcher._steps(dt, spacing, novelty_, standing_)
+        with monkeypatch.context() as numpy_only:
+            numpy_only.setattr(kernel, "available", lambda: False)
+            want = matcher._steps(dt, spacing, novelty_, standing_)
+        assert got.dtype == want.dtype and got.shape == want.shape, f"trial {trial}"
+        np.testing.assert_array_equal(got, want, err_msg=f"trial {trial}")
+        widths.add(got.shape[1])
+    assert len(widths) > 2  # short and long steps, the widest capped
+
+
+@needs_kernel
+def test_compiled_held_layout_is_the_layout_of_all_its_spans():
+    """The layout merged from the held columns' spans (sorted) and a few others (any
+    order, past the route's ends, empty) is ``spans_layout`` of all of them."""
+    from intoer_app.match.online import spans_layout
+
+    rng = np.random.default_rng(16)
+    for trial in range(300):
+        n, k = int(rng.integers(1, 500)), int(rng.integers(1, 25))
+        held = np.sort(rng.choice(n, int(rng.integers(0, min(n, 60) + 1)), replace=False)).astype(np.int64)
+        count = int(rng.integers(0, 8))
+        starts = rng.integers(-20, n + 20, count)
+        ends = starts + rng.integers(-3, 40, count)
+        if held.size + count == 0:
+            continue
+        got = kernel.held_layout(held, k, starts, ends, k, n)
+        want = spans_layout(np.concatenate([starts, held]), np.concatenate([ends, held + k]), k, n)
+        np.testing.assert_array_equal(got, want, err_msg=f"trial {trial}")
+    with pytest.raises(ValueError, match="not sorted"):
+        kernel.held_layout(np.array([5, 3]), 2, np.zeros(0, np.int64), np.zeros(0, np.int64), 2, 10)

@@ -314,6 +314,76 @@ WIDE_CLONES int intoer_step_columns(int P, int64_t n, int K, int32_t *m, int32_t
     return 0;
 }
 
+/* ---- the motion prior of one frame (OnlineFlowMatcher._steps) ----
+ * Pace p expects e = paces[p] * max(dt, 0) / spacing columns (stream.expected_steps);
+ * advances s = 0 .. K - 1 with K = max(min(max_step, ceil(max e) + 2), 2) cost
+ * penalty * (|s - e| - min_s |s - e|), blended with the stand-still prior by still
+ * (stream.step_costs), times scale, rounded half to even; then columns up to k_min
+ * repeat the last one. out holds P x max(K, k_min) (room for P x max(max_step, k_min,
+ * 2)); returns that width. */
+int64_t intoer_step_costs(int P, const double *paces, double dt, double spacing, double penalty, double still,
+                          double stand, double scale, int64_t max_step, int64_t k_min, int32_t *out)
+{
+    double e[MAX_PACES], emax = -INFINITY;
+    if (P < 1 || P > MAX_PACES)
+        return -1;
+    const double dtc = dt > 0.0 ? dt : 0.0;
+    for (int p = 0; p < P; p++) {
+        e[p] = paces[p] * dtc / spacing;
+        emax = e[p] > emax ? e[p] : emax;
+    }
+    const double top = ceil(emax) + 2.0;
+    int64_t k = top < (double)max_step ? (int64_t)top : max_step; /* Python's min(max_step, top) */
+    k = k > 2 ? k : 2;
+    const int64_t width = k > k_min ? k : k_min;
+    for (int p = 0; p < P; p++) {
+        int32_t *row = out + (int64_t)p * width;
+        double lo = INFINITY;
+        for (int64_t j = 0; j < k; j++) {
+            const double d = fabs((double)j - e[p]);
+            lo = d < lo ? d : lo;
+        }
+        for (int64_t j = 0; j < k; j++) {
+            double cost = penalty * (fabs((double)j - e[p]) - lo);
+            if (still > 0.0) {
+                const double prior = penalty * (double)j;
+                const double repeat = stand * prior + (1.0 - stand) * (cost < prior ? cost : prior);
+                cost = (1.0 - still) * cost + still * repeat;
+            }
+            row[j] = (int32_t)nearbyint(cost * scale);
+        }
+        for (int64_t j = k; j < width; j++)
+            row[j] = row[k - 1];
+    }
+    return width;
+}
+
+/* ---- after the step (stream.advance): the row made relative, the relocalization cap ----
+ * m and h (P x n) less their least value, which is returned; then with has_cap every
+ * node above cap is set to it and flagged (JUMP_M 4 for m, JUMP_H 8 for h, in flags). */
+CLONES int64_t intoer_settle(int P, int64_t n, int32_t *m, int32_t *h, uint8_t *flags, int has_cap, int32_t cap)
+{
+    const int64_t size = (int64_t)P * n;
+    int32_t lo = INT32_MAX;
+    for (int64_t i = 0; i < size; i++)
+        lo = m[i] < lo ? m[i] : lo;
+    for (int64_t i = 0; i < size; i++)
+        lo = h[i] < lo ? h[i] : lo;
+    if (size == 0)
+        return 0;
+    for (int64_t i = 0; i < size; i++) {
+        m[i] -= lo;
+        h[i] -= lo;
+    }
+    if (has_cap)
+        for (int64_t i = 0; i < size; i++) {
+            flags[i] |= (uint8_t)(((m[i] > cap) << 2) | ((h[i] > cap) << 3));
+            m[i] = m[i] > cap ? cap : m[i];
+            h[i] = h[i] > cap ? cap : h[i];
+        }
+    return lo;
+}
+
 /* ---- integer dot products: the route's codes and its index against a query ----
  * The query side is quantized to int16 by the caller (route_vectors.quantize16), so
  * every sum here is an exact integer: the numpy path computes the same integers (float64
@@ -357,6 +427,54 @@ WIDE_CLONES void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at
     for (int64_t i = 0; i < count; i++)
         out[i] = dot_u8(rows + (at ? at[i] : i) * D, w, D,
                         at && i + 1 < count ? rows + at[i + 1] * D : 0);
+}
+
+/* ---- one frame's matching costs (OnlineFlowMatcher._matching_costs) ----
+ * The route frames `frames` (F of them, sorted; 0: every frame) against the query's
+ * 16-bit vector w (scale s, the affine part base): sim[i] = (dot / s + base) / norm, in
+ * float; cost = clip(1 - sim, 0, 2) in float, moved towards the hidden cost c by the
+ * evidence weight (discount_evidence: (c - cost) in float, times the weight and
+ * subtracted from c in double, back to float) when it is below 1. col_cost (n_cols
+ * doubles) is c everywhere but at col_of_frame[frame], where it is that cost. Then the
+ * layout's matched costs: for position i at sub-column at = real[i] (real 0: position
+ * i is sub-column i; a negative entry is a blocker), the blend of its two frames'
+ * columns lo[at], hi[at] by fr[at] (u 1: the column itself), times scale, rounded half
+ * to even; BIG where the off-route node hid[at] plus sw2 is no dearer, or a blocker;
+ * hid_out[i] = hid[at] (BIG at a blocker), when asked. numpy's operations in numpy's
+ * order, so the same bits (tests/test_match_kernel.py). */
+WIDE_CLONES void intoer_matching_costs(const uint8_t *rows, int64_t D, const int64_t *frames, int64_t F,
+                                       const int16_t *w, double s, double base, const float *norm,
+                                       double c, double weight, const int64_t *col_of_frame, int64_t n_cols,
+                                       double *col_cost, float *sim, int u, const int64_t *lo,
+                                       const int64_t *hi, const double *fr, const int64_t *real, int64_t L,
+                                       double scale, const int32_t *hid, int32_t sw2, int32_t *d,
+                                       int32_t *hid_out)
+{
+    for (int64_t i = 0; i < F; i++) {
+        const int64_t f = frames ? frames[i] : i;
+        const int64_t dot = dot_u8(rows + f * D, w, D, frames && i + 1 < F ? rows + frames[i + 1] * D : 0);
+        sim[i] = (float)(((double)dot / s + base) / (double)norm[f]);
+    }
+    for (int64_t j = 0; j < n_cols; j++)
+        col_cost[j] = c;
+    const float c32 = (float)c;
+    for (int64_t i = 0; i < F; i++) {
+        float v = 1.0f - sim[i];
+        v = v < 0.0f ? 0.0f : v; /* np.clip: a NaN stays NaN */
+        v = v > 2.0f ? 2.0f : v;
+        if (!(weight >= 1.0))
+            v = (float)(c - (double)(c32 - v) * weight);
+        col_cost[col_of_frame[frames ? frames[i] : i]] = (double)v;
+    }
+    for (int64_t i = 0; i < L; i++) {
+        const int64_t at = real ? (real[i] >= 0 ? real[i] : 0) : i;
+        const double x = u == 1 ? col_cost[at] : col_cost[lo[at]] * (1.0 - fr[at]) + col_cost[hi[at]] * fr[at];
+        const int32_t v = (int32_t)nearbyint(x * scale), hv = hid[at];
+        const int blocker = real && real[i] < 0;
+        d[i] = !blocker && v < hv + sw2 ? v : BIG;
+        if (hid_out)
+            hid_out[i] = blocker ? BIG : hv;
+    }
 }
 
 /* out[i] = rows[i] . w for count int8 rows of D values (the route's principal axes,
@@ -470,23 +588,38 @@ CLONES int64_t intoer_hidden_step(int P, int64_t S, const int64_t *starts, const
         if (X == 0 || xo[X - 1] != next)
             xo[X++] = next;
     }
-    /* each breakpoint's window of pieces, per pace: the minimum plus add */
+    /* each breakpoint's window of pieces, per pace: the minimum plus add. The windows'
+     * first and last pieces only move on, so each pace's minima come from a queue of
+     * the window's pieces in increasing cost (each piece enters and leaves it once),
+     * not from a scan of every window (8 pieces each on a 10k-frame route). */
     int32_t *w = malloc(sizeof(int32_t) * (size_t)P * (size_t)(X > 0 ? X : 1));
-    if (!w)
+    int64_t *span = malloc(sizeof(int64_t) * (size_t)(2 * X + S));
+    if (!w || !span) {
+        free(w);
+        free(span);
         return -2;
-    int64_t lo = 0, hi = 0;
+    }
+    int64_t *queue = span + 2 * X, lo = 0, hi = 0;
     for (int64_t i = 0; i < X; i++) {
         const int64_t from = xo[i] - (k - 1) > 0 ? xo[i] - (k - 1) : 0;
-        lo = piece_of(starts, S, lo, from);
-        hi = piece_of(starts, S, hi, xo[i]);
-        for (int p = 0; p < P; p++) {
-            const int32_t *row = values + (int64_t)p * S;
-            int32_t mn = row[lo];
-            for (int64_t q = lo + 1; q <= hi; q++)
-                mn = row[q] < mn ? row[q] : mn;
-            w[p * X + i] = wrap_add(mn, add[p]);
+        span[2 * i] = lo = piece_of(starts, S, lo, from);
+        span[2 * i + 1] = hi = piece_of(starts, S, hi, xo[i]);
+    }
+    for (int p = 0; p < P; p++) {
+        const int32_t *row = values + (int64_t)p * S;
+        int64_t head = 0, tail = 0, next = 0;
+        for (int64_t i = 0; i < X; i++) {
+            for (; next <= span[2 * i + 1]; next++) {
+                while (tail > head && row[queue[tail - 1]] >= row[next])
+                    tail--;
+                queue[tail++] = next;
+            }
+            while (queue[head] < span[2 * i])
+                head++;
+            w[p * X + i] = wrap_add(row[queue[head]], add[p]);
         }
     }
+    free(span);
     /* the pace take-over (one pass per pair of paces, or two sweeps when the prices lie
      * on a line: line_costs), then the cap */
     int32_t adj[MAX_PACES];
@@ -630,35 +763,167 @@ void intoer_hidden_offer(int P, int64_t S, const int64_t *starts, const int32_t 
  * have) laid out on this step's columns real (L, -1 = a blocker): a held column keeps its
  * costs, a matched node not held costs cap, a hidden node not held what the off-route row
  * (starts, values: P x S) says, capped; a blocker is out of reach (BIG). held[i]: column i
- * was held. */
-void intoer_gather(int P, int64_t L, const int64_t *real, int64_t S, const int64_t *starts,
-                   const int32_t *values, int64_t H, const int64_t *have, const int32_t *pm,
-                   const int32_t *ph, int32_t cap, int32_t *m, int32_t *h, uint8_t *held)
+ * was held. Returns 0, -2 out of memory. */
+CLONES int intoer_gather(int P, int64_t L, const int64_t *real, int64_t S, const int64_t *starts,
+                         const int32_t *values, int64_t H, const int64_t *have, const int32_t *pm,
+                         const int32_t *ph, int32_t cap, int32_t *m, int32_t *h, uint8_t *held)
 {
+    /* where each position's costs come from (the held node t, -1: the off-route row's
+     * piece, -2: a blocker), then each pace's row written in order */
+    int64_t *src = malloc(sizeof(int64_t) * 2 * (size_t)(L > 0 ? L : 1)), *pc = src + L;
+    if (!src)
+        return -2;
     int64_t piece = 0, t = 0;
     for (int64_t i = 0; i < L; i++) {
         const int64_t c = real[i];
+        pc[i] = 0;
         if (c < 0) {
-            for (int p = 0; p < P; p++)
-                m[p * L + i] = h[p * L + i] = BIG;
+            src[i] = -2;
             held[i] = 0;
             continue;
         }
         piece = piece_of(starts, S, piece, c);
         while (t < H && have[t] < c) t++;
         const int found = t < H && have[t] == c;
-        for (int p = 0; p < P; p++) {
-            if (found) {
-                m[p * L + i] = pm[p * H + t];
-                h[p * L + i] = ph[p * H + t];
-            } else {
-                const int32_t v = values[p * S + piece];
-                m[p * L + i] = cap;
-                h[p * L + i] = v < cap ? v : cap;
-            }
-        }
+        src[i] = found ? t : -1;
+        pc[i] = piece;
         held[i] = (uint8_t)found;
     }
+    for (int p = 0; p < P; p++) {
+        int32_t *restrict mo = m + (int64_t)p * L, *restrict ho = h + (int64_t)p * L;
+        const int32_t *restrict mi = pm + (int64_t)p * H, *restrict hi = ph + (int64_t)p * H;
+        const int32_t *restrict vi = values + (int64_t)p * S;
+        for (int64_t i = 0; i < L; i++) {
+            const int64_t f = src[i];
+            if (f >= 0) {
+                mo[i] = mi[f];
+                ho[i] = hi[f];
+            } else if (f == -1) {
+                const int32_t v = vi[pc[i]];
+                mo[i] = cap;
+                ho[i] = v < cap ? v : cap;
+            } else {
+                mo[i] = ho[i] = BIG;
+            }
+        }
+    }
+    free(src);
+    return 0;
+}
+
+/* ---- the columns worth keeping (OnlineFlowMatcher._prune, Pointers.kept) ----
+ * keep[j]: column j is a route column (cols[j] >= 0) whose matched node, at some pace,
+ * costs less than the hidden node beside it plus sw plus ahead[j] (and less than the cap,
+ * when there is one). The kept positions' m and h (P x L) are moved to the front of
+ * their arrays as P x K, in place (no position moves right, so nothing is read after it
+ * is written), their columns into cols_out; with s_m (not 0) the row's pointers (four
+ * P x L uint8 arrays) likewise, and slot[j] the kept position of j (-1: none). Returns K,
+ * -1 for a row too wide, -2 out of memory. */
+INLINE void compact_u8(int P, int64_t L, int64_t K, const int32_t *at, uint8_t *a)
+{
+    for (int p = 0; p < P; p++) {
+        uint8_t *o = a + (int64_t)p * K;  /* o and i are the same array */
+        const uint8_t *i = a + (int64_t)p * L;
+        for (int64_t q = 0; q < K; q++)
+            o[q] = i[at[q]];
+    }
+}
+
+CLONES int64_t intoer_prune(int P, int64_t L, int32_t *m, int32_t *h, const int64_t *cols, const int32_t *ahead,
+                            int32_t sw, int has_cap, int32_t cap, int64_t *cols_out, uint8_t *keep,
+                            uint8_t *s_m, uint8_t *s_h, uint8_t *flags, uint8_t *paces, int32_t *slot)
+{
+    if (L > INT32_MAX)
+        return -1;
+    int32_t *at = malloc(sizeof(int32_t) * (size_t)(L > 0 ? L : 1));
+    if (!at)
+        return -2;
+    memset(keep, 0, (size_t)L);
+    for (int p = 0; p < P; p++) {
+        const int32_t *restrict mp = m + (int64_t)p * L, *restrict hp = h + (int64_t)p * L;
+        uint8_t *restrict kp = keep;
+        for (int64_t j = 0; j < L; j++) {
+            /* numpy's int32 sum, wrapping as it does */
+            const int32_t bar = (int32_t)((uint32_t)hp[j] + (uint32_t)sw + (uint32_t)ahead[j]);
+            kp[j] |= (uint8_t)((mp[j] < bar) & (!has_cap | (mp[j] < cap)));
+        }
+    }
+    int64_t K = 0;
+    for (int64_t j = 0; j < L; j++) {
+        keep[j] &= (uint8_t)(cols[j] >= 0);
+        if (slot)
+            slot[j] = keep[j] ? (int32_t)K : -1;
+        if (keep[j]) {
+            cols_out[K] = cols[j];
+            at[K++] = (int32_t)j;
+        }
+    }
+    for (int p = 0; p < P; p++) {
+        int32_t *mo = m + (int64_t)p * K, *ho = h + (int64_t)p * K;  /* in place, as compact_u8 */
+        const int32_t *mi = m + (int64_t)p * L, *hi = h + (int64_t)p * L;
+        for (int64_t q = 0; q < K; q++) {
+            mo[q] = mi[at[q]];
+            ho[q] = hi[at[q]];
+        }
+    }
+    if (s_m) {
+        compact_u8(P, L, K, at, s_m);
+        compact_u8(P, L, K, at, s_h);
+        compact_u8(P, L, K, at, flags);
+        compact_u8(P, L, K, at, paces);
+    }
+    free(at);
+    return K;
+}
+
+/* ---- the answer's confidence terms (online.margin_terms) ----
+ * Over the newest row's P x L matched (m) and hidden (h) costs, each column's cheapest
+ * pace: out[0] the cheapest matched node of a recorded column, out[1] the cheapest
+ * hidden one (a matched node of an unrecorded column counts as hidden), out[2] the
+ * cheapest matched node of a recorded column more than reach columns from the answer's,
+ * out[3] the answer's own matched cost (position col); INT64_MAX: none. cols (or 0: the
+ * positions are the columns) gives each position's route column, -1 a blocker, which
+ * counts for nothing; real (or 0: all) whether a position is a recorded column. Returns
+ * whether the answer's column is recorded, -2 out of memory. */
+int intoer_margin_terms(int P, int64_t L, const int32_t *m, const int32_t *h, const int64_t *cols,
+                        const uint8_t *real, int64_t col, int64_t reach, int64_t *out)
+{
+    int32_t *bm = malloc(sizeof(int32_t) * 2 * (size_t)(L > 0 ? L : 1)), *bh = bm + L;
+    if (!bm)
+        return -2;
+    memcpy(bm, m, sizeof(int32_t) * (size_t)L); /* each column's cheapest pace, row by row */
+    memcpy(bh, h, sizeof(int32_t) * (size_t)L);
+    for (int p = 1; p < P; p++) {
+        const int32_t *restrict mp = m + (int64_t)p * L, *restrict hp = h + (int64_t)p * L;
+        int32_t *restrict a = bm, *restrict b = bh;
+        for (int64_t j = 0; j < L; j++) {
+            a[j] = mp[j] < a[j] ? mp[j] : a[j];
+            b[j] = hp[j] < b[j] ? hp[j] : b[j];
+        }
+    }
+    int64_t cm = INT64_MAX, ch = INT64_MAX, far = INT64_MAX, own = INT64_MAX;
+    const int64_t at_col = cols ? cols[col] : col;
+    for (int64_t j = 0; j < L; j++) {
+        if (cols && cols[j] < 0)
+            continue;
+        ch = bh[j] < ch ? bh[j] : ch;
+        if (real && !real[j]) {
+            ch = bm[j] < ch ? bm[j] : ch;
+            continue;
+        }
+        cm = bm[j] < cm ? bm[j] : cm;
+        const int64_t c = cols ? cols[j] : j, d = c > at_col ? c - at_col : at_col - c;
+        if (d > reach && bm[j] < far)
+            far = bm[j];
+    }
+    if (!(cols && cols[col] < 0) && !(real && !real[col]))
+        own = bm[col];
+    free(bm);
+    out[0] = cm;
+    out[1] = ch;
+    out[2] = far;
+    out[3] = own;
+    return !real || real[col];
 }
 
 /* ---- the query's running statistics (similarity.RunningStandardizer.push) ----
@@ -667,9 +932,9 @@ void intoer_gather(int P, int64_t L, const int64_t *real, int64_t S, const int64
  * Every value is computed with the operations numpy's code does, in its order, in IEEE
  * double and float (the library is built with -ffp-contract=off, so no fused
  * multiply-add changes a rounding), so the two agree to the bit (tests/test_match_kernel
- * .py). Out: zu = (x - mean) / max(std, eps), not yet of unit length (numpy normalizes
- * it: its summation order is its own). mean, m2 (the Welford state) are updated in place;
- * n is the count before this frame. */
+ * .py). Out: zu = (x - mean) / max(std, eps), then divided by max(|zu|, eps), its length
+ * summed as numpy's float32 reduction sums (pairwise_sum; sq: room for the D squares).
+ * mean, m2 (the Welford state) are updated in place; n is the count before this frame. */
 INLINE void standardize_learn(int64_t D, const float *restrict x, const float *restrict mu,
                               const float *restrict sd, float eps, double n1, double *restrict mean,
                               double *restrict m2, float *restrict zu)
@@ -684,10 +949,39 @@ INLINE void standardize_learn(int64_t D, const float *restrict x, const float *r
     }
 }
 
+/* numpy's sum of n floats (its add.reduce of a contiguous float32 row: pairwise_sum in
+ * numpy/_core/src/umath/loops_utils.h.src, from 0): runs of up to 128 in 8 accumulators
+ * joined as a tree, longer ones split in two at a multiple of 8 */
+static float pairwise_sum(const float *a, int64_t n)
+{
+    if (n < 8) {
+        float res = 0.0f;
+        for (int64_t i = 0; i < n; i++)
+            res += a[i];
+        return res;
+    }
+    if (n <= 128) {
+        float r[8];
+        for (int j = 0; j < 8; j++)
+            r[j] = a[j];
+        int64_t i = 8;
+        for (; i < n - (n % 8); i += 8)
+            for (int j = 0; j < 8; j++)
+                r[j] += a[i + j];
+        float res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for (; i < n; i++)
+            res += a[i];
+        return res;
+    }
+    int64_t n2 = n / 2;
+    n2 -= n2 % 8;
+    return pairwise_sum(a, n2) + pairwise_sum(a + n2, n - n2);
+}
+
 /* mean and std of the pooled prior and frames, per dimension, as numpy computes them */
 CLONES void intoer_standardize(int64_t D, const float *x, double n0, int64_t n, const double *prior_mean,
                                const double *prior_var, const double *n0_mean, const double *n0_var,
-                               double *mean, double *m2, float eps, float *zu)
+                               double *mean, double *m2, float eps, float *zu, float *sq)
 {
     const double dn = (double)n, tot = n0 + dn, n1 = (double)(n + 1);
     float mu[1024], sd[1024]; /* a block of the frame's statistics, as float */
@@ -715,35 +1009,113 @@ CLONES void intoer_standardize(int64_t D, const float *x, double n0, int64_t n, 
         }
         standardize_learn(L, x + a, mu, sd, eps, n1, mean + a, m2 + a, zu + a);
     }
+    /* unit length (similarity.l2_normalize): the squares (in sq, D floats), summed as numpy
+     * sums them; a NaN length stays NaN, as np.maximum keeps it */
+    for (int64_t i = 0; i < D; i++)
+        sq[i] = zu[i] * zu[i];
+    float len = pairwise_sum(sq, D);
+    len = sqrtf(len);
+    len = len != len || len > eps ? len : eps;
+    for (int64_t i = 0; i < D; i++)
+        zu[i] /= len;
 }
 
 /* ---- the step's layout (online.spans_layout) ----
  * Column spans [a[i], b[i]) sorted by a (clipped, none empty) -> the compact layout: spans
  * less than k columns apart joined into runs, each run's columns in order, k blockers
  * (-1) between runs. Writes out (at most cap values) and returns its length. */
+/* the run-joining of spans_layout over spans fed in order of their starts */
+typedef struct {
+    int64_t lo, hi, total, cap, k;
+    int open;
+    int64_t *out;
+} Runs;
+
+static int runs_close(Runs *r)
+{
+    if (!r->open)
+        return 0;
+    if (r->total > 0) {
+        if (r->total + r->k > r->cap)
+            return -1;
+        for (int64_t j = 0; j < r->k; j++)
+            r->out[r->total++] = -1;
+    }
+    if (r->total + (r->hi - r->lo) > r->cap)
+        return -1;
+    for (int64_t c = r->lo; c < r->hi; c++)
+        r->out[r->total++] = c;
+    r->open = 0;
+    return 0;
+}
+
+static int runs_add(Runs *r, int64_t a, int64_t b)
+{
+    if (r->open && a - r->hi < r->k) { /* a gap of k or more columns: a separate run */
+        r->hi = b > r->hi ? b : r->hi;
+        return 0;
+    }
+    if (runs_close(r) < 0)
+        return -1;
+    r->lo = a;
+    r->hi = b;
+    r->open = 1;
+    return 0;
+}
+
 int64_t intoer_spans_layout(int64_t S, const int64_t *a, const int64_t *b, int64_t k, int64_t *out,
                             int64_t cap)
 {
-    int64_t total = 0;
-    for (int64_t i = 0; i < S;) {
-        const int64_t lo = a[i];
-        int64_t hi = b[i++];
-        while (i < S && a[i] - hi < k) { /* a gap of k or more columns: a separate run */
-            hi = b[i] > hi ? b[i] : hi;
-            i++;
-        }
-        if (total > 0) {
-            for (int64_t j = 0; j < k && total < cap; j++)
-                out[total++] = -1;
-            if (total >= cap)
-                return -1;
-        }
-        if (total + (hi - lo) > cap)
+    Runs r = {0, 0, 0, cap, k, 0, out};
+    for (int64_t i = 0; i < S; i++)
+        if (runs_add(&r, a[i], b[i]) < 0)
             return -1;
-        for (int64_t c = lo; c < hi; c++)
-            out[total++] = c;
+    return runs_close(&r) < 0 ? -1 : r.total;
+}
+
+static int by_start(const void *x, const void *y)
+{
+    const int64_t a = ((const int64_t *)x)[0], b = ((const int64_t *)y)[0];
+    return (a > b) - (a < b);
+}
+
+/* spans_layout of the held columns' spans [held[i], held[i] + width) (sorted, inside
+ * 0 .. n - 1) and E more spans [ea[i], eb[i]) in any order, clipped to 0 .. n: the
+ * step's layout (online.OnlineFlowMatcher._candidates) without sorting the held ones.
+ * Returns the length, -1 when out (cap values) is too small, -2 out of memory. */
+int64_t intoer_held_layout(int64_t H, const int64_t *held, int64_t width, int64_t E, const int64_t *ea,
+                           const int64_t *eb, int64_t k, int64_t n, int64_t *out, int64_t cap)
+{
+    int64_t *extra = malloc(sizeof(int64_t) * 2 * (size_t)(E > 0 ? E : 1)), X = 0;
+    if (!extra)
+        return -2;
+    for (int64_t i = 0; i < E; i++) {
+        const int64_t a = ea[i] < 0 ? 0 : (ea[i] > n ? n : ea[i]), b = eb[i] < 0 ? 0 : (eb[i] > n ? n : eb[i]);
+        if (b > a) {
+            extra[2 * X] = a;
+            extra[2 * X + 1] = b;
+            X++;
+        }
     }
-    return total;
+    qsort(extra, (size_t)X, 2 * sizeof(int64_t), by_start);
+    Runs r = {0, 0, 0, cap, k, 0, out};
+    int64_t i = 0, x = 0;
+    while (i < H || x < X) {
+        int bad;
+        if (x >= X || (i < H && held[i] <= extra[2 * x])) {
+            const int64_t a = held[i++], b = a + width < n ? a + width : n;
+            bad = b > a ? runs_add(&r, a, b) : 0;
+        } else {
+            bad = runs_add(&r, extra[2 * x], extra[2 * x + 1]);
+            x++;
+        }
+        if (bad < 0) {
+            free(extra);
+            return -1;
+        }
+    }
+    free(extra);
+    return runs_close(&r) < 0 ? -1 : r.total;
 }
 
 /* ---- a query vector in 16 bits (route_vectors.quantize16) ----

@@ -7,15 +7,25 @@ tie-breaking in one pass each, so the answers are the numpy ones
 (``tests/test_match_kernel.py``):
 
 - ``step_columns``: one row of the recursion (``stream._step_columns``), in place;
+- ``step_costs``: the frame's motion prior (``online.OnlineFlowMatcher._steps``);
+- ``settle``: the new row made relative and capped (``stream.settle``);
 - ``hidden_step``, ``hidden_fold``, ``hidden_offer``: the off-route row's pieces
   (``hidden_row.HiddenRow``), merges of sorted breakpoints;
 - ``gather``: the previous row laid out on the new step's columns
   (``online.OnlineFlowMatcher._gather``);
 - ``quantize16``: a query vector in 16 bits for the dot loops (``route_vectors.quantize16``);
-- ``spans_layout``: the step's columns from the spans it needs
-  (``online.spans_layout``), after numpy's sort;
+- ``prune``: the columns worth keeping, the state and the newest pointers compacted
+  in place (``online.OnlineFlowMatcher._prune``, ``stream.Pointers.kept``);
+- ``margin_terms``: the least costs the answer's confidence compares
+  (``online.margin_terms``);
+- ``spans_layout``, ``held_layout``: the step's columns from the spans it needs
+  (``online.spans_layout``), after numpy's sort, or merging the held columns' spans
+  (sorted already) with the few others;
 - ``standardize``: the query's running statistics, applied and then learnt from
   (``similarity.RunningStandardizer.push``), in double and float to the bit;
+- ``matching_costs``: a frame's matching costs from the route's codes: the cosines,
+  the evidence weight, the sub-columns' blend and the off-route test
+  (``online.OnlineFlowMatcher._matching_costs``);
 - ``dot_u8``, ``dot_i8``, ``top_i8``: the route's 8-bit codes, its principal axes and its
   index against a query quantized to 16 bits (``route_vectors``), read once where numpy
   makes a float copy first; exact integer sums (numpy's float32 BLAS sums of the same
@@ -44,10 +54,19 @@ _SIGNATURES = {  # C function: (return type, argument types), as _kernel.c decla
     "intoer_hidden_lowered": (_I64, [_INT, _I64, _P, _P, _I64, _P, _P, _P, _P]),
     "intoer_hidden_fold": (_I64, [_INT, _I64, _P, _P, _I64, _I64, _P, _P, _I64, _P, _P, _P, _I64]),
     "intoer_hidden_offer": (None, [_INT, _I64, _P, _P, _I64, _P, _P, _P, ctypes.c_uint8]),
-    "intoer_gather": (None, [_INT, _I64, _P, _I64, _P, _P, _I64, _P, _P, _P, _C32, _P, _P, _P]),
+    "intoer_gather": (_INT, [_INT, _I64, _P, _I64, _P, _P, _I64, _P, _P, _P, _C32, _P, _P, _P]),
     "intoer_quantize16": (ctypes.c_double, [_I64, _P, _P, _P]),
     "intoer_spans_layout": (_I64, [_I64, _P, _P, _I64, _P, _I64]),
-    "intoer_standardize": (None, [_I64, _P, ctypes.c_double, _I64, _P, _P, _P, _P, _P, _P, ctypes.c_float, _P]),
+    "intoer_prune": (_I64, [_INT, _I64, _P, _P, _P, _P, _C32, _INT, _C32, _P, _P, _P, _P, _P, _P, _P]),
+    "intoer_margin_terms": (_INT, [_INT, _I64, _P, _P, _P, _P, _I64, _I64, _P]),
+    "intoer_matching_costs": (None, [_P, _I64, _P, _I64, _P, ctypes.c_double, ctypes.c_double, _P, ctypes.c_double,
+                                     ctypes.c_double, _P, _I64, _P, _P, _INT, _P, _P, _P, _P, _I64,
+                                     ctypes.c_double, _P, _C32, _P, _P]),
+    "intoer_settle": (_I64, [_INT, _I64, _P, _P, _P, _INT, _C32]),
+    "intoer_step_costs": (_I64, [_INT, _P, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                                 ctypes.c_double, ctypes.c_double, _I64, _I64, _P]),
+    "intoer_held_layout": (_I64, [_I64, _P, _I64, _I64, _P, _P, _I64, _I64, _P, _I64]),
+    "intoer_standardize": (None, [_I64, _P, ctypes.c_double, _I64, _P, _P, _P, _P, _P, _P, ctypes.c_float, _P, _P]),
 }
 
 
@@ -97,15 +116,47 @@ def step_columns(m0: np.ndarray, h0: np.ndarray, d: np.ndarray, c: np.ndarray, s
     if any(x.size != n for x in (d, c, entry)) or pace_cost.size != n_p or sc.shape[0] != n_p \
             or (ps is not None and ps.shape != (n_p, n_p)) or h.shape != m.shape:
         raise ValueError("compiled step: the rows' shapes do not agree")
-    s_m, s_h, flags, paces = (np.empty((n_p, n), np.uint8) for _ in range(4))
+    out = np.empty((4, n_p, n), np.uint8)  # one allocation: the four rows are read and kept together
+    s_m, s_h, flags, paces = out
+    at, size = _ptr(out), n_p * n
     rc = _LIB.intoer_step_columns(n_p, n, k, _ptr(m), _ptr(h), _ptr(d), _ptr(c), _ptr(sc), int(switch),
                                   _ptr(entry), _ptr(pace_cost), None if ps is None else _ptr(ps),
-                                  _ptr(s_m), _ptr(s_h), _ptr(flags), _ptr(paces))
+                                  at, at + size, at + 2 * size, at + 3 * size)
     if rc == -2:
         raise MemoryError("compiled step: out of memory for one tile of columns")
     if rc != 0:
         raise ValueError(f"compiled step: {n_p} paces and {k} steps are out of its range (16, 256)")
     return m, h, s_m, s_h, flags, paces
+
+
+def _int_rows(m: np.ndarray, h: np.ndarray) -> bool:
+    """Whether ``m`` and ``h`` are rows the compiled passes read as they are."""
+    return (m.dtype == _I32 and h.dtype == _I32 and m.flags.c_contiguous and h.flags.c_contiguous
+            and m.shape == h.shape and m.ndim == 2)
+
+
+def step_costs(paces: np.ndarray, dt: float, spacing: float, penalty: float, still: float, stand: float,
+               scale: int, max_step: int, k_min: int) -> np.ndarray:
+    """``online.OnlineFlowMatcher._steps`` in C: ``stream.expected_steps`` and
+    ``stream.step_costs`` of one frame, widened to ``k_min`` columns."""
+    paces = np.ascontiguousarray(paces, np.float64)
+    n_p = paces.size
+    room = max(int(max_step), int(k_min), 2)
+    out = np.empty(n_p * room, _I32)
+    width = _LIB.intoer_step_costs(n_p, _ptr(paces), float(dt), float(spacing), float(penalty), float(still),
+                                   float(stand), float(scale), int(max_step), int(k_min), _ptr(out))
+    if width < 0:
+        raise ValueError(f"compiled motion prior: {n_p} paces out of its range (1..16)")
+    return out[:n_p * width].reshape(n_p, width)
+
+
+def settle(m: np.ndarray, h: np.ndarray, flags: np.ndarray, cap: int | None) -> int:
+    """``stream.settle`` in C, in place: the row less its least value (returned), then
+    capped and flagged."""
+    if not _int_rows(m, h) or flags.dtype != np.uint8 or not flags.flags.c_contiguous or flags.shape != m.shape:
+        raise ValueError("compiled settle: the rows' shapes do not agree")
+    return int(_LIB.intoer_settle(m.shape[0], m.shape[1], _ptr(m), _ptr(h), _ptr(flags), int(cap is not None),
+                                  int(cap or 0)))
 
 
 def _operands(rows: np.ndarray, dtype: type, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -133,6 +184,44 @@ def dot_u8(rows: np.ndarray, at: np.ndarray | None, w: np.ndarray) -> np.ndarray
     out = np.empty(count, np.int64)
     _LIB.intoer_dot_u8(_ptr(rows), rows.shape[1], None if idx is None else _ptr(idx), count, _ptr(w), _ptr(out))
     return out
+
+
+def matching_costs(rows: np.ndarray, frames: np.ndarray | None, w: np.ndarray, s: float, base: float,
+                   norm: np.ndarray, c: float, weight: float, col_of_frame: np.ndarray, n_cols: int,
+                   lo: np.ndarray, hi: np.ndarray, fr: np.ndarray, u: int, real: np.ndarray | None,
+                   scale: float, hid: np.ndarray, switch: int) -> tuple[np.ndarray, ...]:
+    """``online.OnlineFlowMatcher._matching_costs`` in one C pass: (sim, col_cost, d, hid)
+    of the route's 8-bit codes ``rows`` against the query's 16-bit ``w`` (scale ``s``,
+    affine part ``base``), on the layout ``real`` (None: every sub-column; then ``hid``
+    itself comes back)."""
+    rows, w = _operands(rows, np.uint8, w)
+    n = rows.shape[0]
+    idx = None if frames is None else np.ascontiguousarray(frames, np.int64)
+    count = n if idx is None else idx.size
+    if idx is not None and idx.size and (idx.min() < 0 or idx.max() >= n):
+        raise IndexError("compiled costs: a frame is outside the route")
+    lo, hi, cof = (np.ascontiguousarray(x, np.int64) for x in (lo, hi, col_of_frame))
+    fr, norm, hid = np.ascontiguousarray(fr, np.float64), np.ascontiguousarray(norm, np.float32), \
+        np.ascontiguousarray(hid, _I32)
+    n_sub = lo.size
+    lay = None if real is None else np.ascontiguousarray(real, np.int64)
+    # shapes only: the values of lo, hi and col_of_frame are the matcher's own, built with
+    # the route (SubColumns, RouteAxis); a scan of them would read the whole route's
+    # columns every frame (0.5 ms at 100k frames)
+    if (hi.shape != (n_sub,) or fr.shape != (n_sub,) or hid.shape != (n_sub,) or norm.shape != (n,)
+            or cof.shape != (n,) or n > n_cols or (lay is not None and lay.size and lay.max() >= n_sub)
+            or (u == 1 and n_sub > n_cols)):
+        raise ValueError("compiled costs: the route's arrays do not agree")
+    size = n_sub if lay is None else lay.size
+    sim, col_cost = np.empty(count, np.float32), np.empty(int(n_cols), np.float64)
+    d = np.empty(size, _I32)
+    hid_out = None if lay is None else np.empty(size, _I32)
+    _LIB.intoer_matching_costs(_ptr(rows), rows.shape[1], None if idx is None else _ptr(idx), count, _ptr(w),
+                               float(s), float(base), _ptr(norm), float(c), float(weight), _ptr(cof), int(n_cols),
+                               _ptr(col_cost), _ptr(sim), int(u), _ptr(lo), _ptr(hi), _ptr(fr),
+                               None if lay is None else _ptr(lay), size, float(scale), _ptr(hid),
+                               2 * int(switch), _ptr(d), None if hid_out is None else _ptr(hid_out))
+    return sim, col_cost, d, hid if hid_out is None else hid_out
 
 
 def dot_i8(rows: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -233,25 +322,82 @@ def gather(real: np.ndarray, starts: np.ndarray, values: np.ndarray, have: np.nd
         raise ValueError("compiled gather: the rows' shapes do not agree")
     m, h = np.empty((n_p, real.size), _I32), np.empty((n_p, real.size), _I32)
     held = np.empty(real.size, np.bool_)
-    _LIB.intoer_gather(n_p, real.size, _ptr(real), s, _ptr(starts), _ptr(values), have.size, _ptr(have),
-                       _ptr(pm), _ptr(ph), int(cap), _ptr(m), _ptr(h), _ptr(held))
+    if _LIB.intoer_gather(n_p, real.size, _ptr(real), s, _ptr(starts), _ptr(values), have.size, _ptr(have),
+                          _ptr(pm), _ptr(ph), int(cap), _ptr(m), _ptr(h), _ptr(held)) < 0:
+        raise MemoryError("compiled gather: out of memory")
     return m, h, held
+
+
+def prune(m: np.ndarray, h: np.ndarray, cols: np.ndarray, ahead: np.ndarray, switch: int, cap: int | None,
+          pointers: tuple[np.ndarray, ...] | None) -> tuple[np.ndarray, ...]:
+    """``online.OnlineFlowMatcher._prune`` and ``stream.Pointers.kept`` in one C pass:
+    (m, h, cols, keep, pointers, slot) of the kept columns. ``m``, ``h`` (P, L) and the
+    row's four pointer arrays (or None) are compacted in place and come back as views of
+    their own buffers: the caller lets the arrays it passed go."""
+    n_p, n = m.shape
+    cols, ahead = np.ascontiguousarray(cols, np.int64), np.ascontiguousarray(ahead, _I32)
+    if (m.dtype != _I32 or h.dtype != _I32 or not m.flags.c_contiguous or not h.flags.c_contiguous
+            or h.shape != m.shape or cols.shape != (n,) or ahead.shape != (n,)):
+        raise ValueError("compiled prune: the rows' shapes do not agree")
+    if pointers is not None and any(a.dtype != np.uint8 or not a.flags.c_contiguous or a.shape != m.shape
+                                    for a in pointers):
+        raise ValueError("compiled prune: the pointer rows' shapes do not agree")
+    cols_out, keep = np.empty(n, np.int64), np.empty(n, np.bool_)
+    slot = None if pointers is None else np.empty(n, np.int32)
+    ptrs = (None,) * 4 if pointers is None else tuple(_ptr(a) for a in pointers)
+    k = _LIB.intoer_prune(n_p, n, _ptr(m), _ptr(h), _ptr(cols), _ptr(ahead), int(switch), int(cap is not None),
+                          int(cap or 0), _ptr(cols_out), _ptr(keep), *ptrs, None if slot is None else _ptr(slot))
+    if k == -1:
+        raise ValueError("compiled prune: a row of more than 2^31 columns")
+    if k < 0:
+        raise MemoryError("compiled prune: out of memory")
+
+    def front(a: np.ndarray) -> np.ndarray:
+        return a.reshape(-1)[:n_p * k].reshape(n_p, k)
+
+    kept = None if pointers is None else tuple(front(a) for a in pointers)
+    return front(m), front(h), cols_out[:k], keep, kept, slot
+
+
+def margin_terms(m: np.ndarray, h: np.ndarray, column: int, reach: int, real: np.ndarray | None,
+                 cols: np.ndarray | None) -> tuple[float, float, float, float, bool]:
+    """``online.margin_terms`` in C, from the newest row's (P, L) int32 ``m`` and ``h``
+    (each column's cheapest pace taken here): the same integers, as floats, inf for none."""
+    n_p, n = m.shape
+    if (m.dtype != _I32 or h.dtype != _I32 or not m.flags.c_contiguous or not h.flags.c_contiguous
+            or h.shape != m.shape or not 0 <= column < n):
+        raise ValueError("compiled margins: the rows' shapes do not agree")
+    if cols is not None:
+        cols = np.ascontiguousarray(cols, np.int64)
+    if real is not None:
+        real = np.ascontiguousarray(real, np.bool_)
+    if (cols is not None and cols.shape != (n,)) or (real is not None and real.shape != (n,)):
+        raise ValueError("compiled margins: the columns' shapes do not agree")
+    out = np.empty(4, np.int64)
+    recorded = _LIB.intoer_margin_terms(n_p, n, _ptr(m), _ptr(h), None if cols is None else _ptr(cols),
+                                        None if real is None else _ptr(real), int(column), int(reach), _ptr(out))
+    if recorded < 0:
+        raise MemoryError("compiled margins: out of memory")
+    none = np.iinfo(np.int64).max
+    cm, ch, far, own = (np.inf if v == none else float(v) for v in out.tolist())
+    return cm, ch, far, own, bool(recorded)
 
 
 def standardize(x: np.ndarray, n0: float, n: int, prior_mean: np.ndarray, prior_var: np.ndarray,
                 n0_mean: np.ndarray, n0_var: np.ndarray, mean: np.ndarray, m2: np.ndarray,
                 eps: np.float32) -> np.ndarray:
-    """``RunningStandardizer``'s ``stats``, ``standardize`` up to the unit length, and
-    ``update``, in one pass in C: the frame ``x`` (float32) standardized with the
-    statistics of the ``n`` frames before it, not yet normalized; ``mean`` and ``m2``
-    (contiguous float64, the Welford state) take the frame in place."""
+    """``RunningStandardizer``'s ``stats``, ``standardize`` (to unit length, as
+    ``similarity.l2_normalize`` sums it) and ``update``, in one pass in C: the frame
+    ``x`` (float32) standardized with the statistics of the ``n`` frames before it;
+    ``mean`` and ``m2`` (contiguous float64, the Welford state) take the frame in place."""
     x = np.ascontiguousarray(x, np.float32)
     d = x.size
     arrays = (prior_mean, prior_var, n0_mean, n0_var, mean, m2)
     if any(a.dtype != np.float64 or not a.flags.c_contiguous or a.shape != (d,) for a in arrays):
         raise ValueError("compiled standardize: the statistics must be contiguous float64 of the frame's size")
-    zu = np.empty(d, np.float32)
-    _LIB.intoer_standardize(d, _ptr(x), float(n0), int(n), *(_ptr(a) for a in arrays), float(eps), _ptr(zu))
+    zu, squares = np.empty(d, np.float32), np.empty(d, np.float32)
+    _LIB.intoer_standardize(d, _ptr(x), float(n0), int(n), *(_ptr(a) for a in arrays), float(eps), _ptr(zu),
+                            _ptr(squares))
     return zu
 
 
@@ -266,6 +412,26 @@ def spans_layout(a: np.ndarray, b: np.ndarray, k: int) -> np.ndarray:
     total = _LIB.intoer_spans_layout(a.size, _ptr(a), _ptr(b), int(k), _ptr(out), cap)
     if total < 0:
         raise ValueError("compiled layout: the spans are not sorted, clipped and non-empty")
+    return out[:total]
+
+
+def held_layout(held: np.ndarray, width: int, starts: np.ndarray, ends: np.ndarray, k: int, n: int) -> np.ndarray:
+    """``online.spans_layout`` of the spans ``[held, held + width)`` of the sorted held
+    columns and of the spans ``[starts, ends)`` (any order), in C without sorting the
+    held ones."""
+    held, a, b = (np.ascontiguousarray(x, np.int64) for x in (held, starts, ends))
+    if a.shape != b.shape or a.ndim != 1 or held.ndim != 1:
+        raise ValueError("compiled layout: the spans' starts and ends do not agree")
+    if held.size and (held[0] < 0 or held[-1] >= n or np.any(held[1:] < held[:-1])):
+        raise ValueError("compiled layout: the held columns are not sorted inside the route")
+    cap = held.size * int(width) + int(np.maximum(b - a, 0).sum()) + int(k) * (held.size + a.size) + 1
+    out = np.empty(cap, np.int64)
+    total = _LIB.intoer_held_layout(held.size, _ptr(held), int(width), a.size, _ptr(a), _ptr(b), int(k), int(n),
+                                    _ptr(out), cap)
+    if total == -2:
+        raise MemoryError("compiled layout: out of memory")
+    if total < 0:
+        raise ValueError("compiled layout: the spans do not fit their bound")
     return out[:total]
 
 

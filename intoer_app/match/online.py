@@ -37,6 +37,7 @@ so 0 means "a tie" and about 0.95 a margin of 3 tau (0.6: three frames of clear 
 
 from __future__ import annotations
 
+import math
 from collections import deque
 
 import numpy as np
@@ -66,34 +67,53 @@ def confidence_from_margins(bm: np.ndarray, bh: np.ndarray, column: int, matched
                             real: np.ndarray | None = None, cols: np.ndarray | None = None,
                             elsewhere: int | None = None) -> float:
     """The module doc's margins from the cheapest cost of ending in each matched (bm)
-    and hidden (bh) node of the newest row. ``real``: the columns that are recorded route
-    frames (``RouteAxis``); a path ending in an unrecorded column counts as "off route".
+    and hidden (bh) node of the newest row: (L,), or (P, L) with a cost per pace (each
+    column's cheapest counts). ``real``: the columns that are recorded route frames
+    (``RouteAxis``); a path ending in an unrecorded column counts as "off route".
     ``cols``: the route column of each entry (-1: none) when only some are held, and
     ``elsewhere`` the least a matched node of a column not held may cost (an alternative
     to either answer)."""
+    reach = 2 * (k_plus_1 - 1)
+    if kernel.available() and bm.ndim == 2 and bm.dtype == COST and bh.dtype == COST:
+        cm, ch, far, own, recorded = kernel.margin_terms(bm, bh, column, reach, real, cols)
+    else:
+        cm, ch, far, own, recorded = margin_terms(bm, bh, column, reach, real, cols)
+    if not (matched and recorded):
+        margin = cm - ch if elsewhere is None else min(cm, elsewhere) - ch
+    else:
+        margin = ch - cm
+        if math.isfinite(far):
+            margin = min(margin, far - own)
+        if elsewhere is not None:
+            margin = min(margin, elsewhere - own)
+    margin = max(margin, 0.0) / scale
+    return float(1.0 - np.exp(-margin / tau))
+
+
+def margin_terms(bm: np.ndarray, bh: np.ndarray, column: int, reach: int, real: np.ndarray | None,
+                 cols: np.ndarray | None) -> tuple[float, float, float, float, bool]:
+    """What the margins compare: the cheapest matched node of a recorded column, the
+    cheapest hidden one (a matched node of an unrecorded column counts as hidden), the
+    cheapest matched node of a recorded column more than ``reach`` columns from the
+    answer's, the answer's own matched cost (inf: none), and whether the answer's column
+    is recorded (``confidence_from_margins``' arguments)."""
+    bm, bh = np.asarray(bm), np.asarray(bh)
+    if bm.ndim == 2:
+        bm, bh = bm.min(axis=0), bh.min(axis=0)
     bm, bh = bm.astype(np.float64), bh.astype(np.float64)
     if cols is not None:
         bm, bh = np.where(cols >= 0, bm, np.inf), np.where(cols >= 0, bh, np.inf)
         if real is not None:
             real = np.where(cols >= 0, real, True)
+    recorded = True
     if real is not None and not real.all():
         bh = np.concatenate([bh, bm[~real]])
         bm = np.where(real, bm, np.inf)
-        matched = matched and bool(real[column])
-    cm, ch = bm.min(), bh.min()
-    if not matched:
-        margin = cm - ch if elsewhere is None else min(cm, elsewhere) - ch
-    else:
-        margin = ch - cm
-        at = np.arange(bm.size) if cols is None else cols
-        far = np.abs(at - at[column]) > 2 * (k_plus_1 - 1)
-        far &= np.isfinite(bm)
-        if far.any():
-            margin = min(margin, bm[far].min() - bm[column])
-        if elsewhere is not None:
-            margin = min(margin, elsewhere - bm[column])
-    margin = max(margin, 0.0) / scale
-    return float(1.0 - np.exp(-margin / tau))
+        recorded = bool(real[column])
+    at = np.arange(bm.size) if cols is None else cols
+    far = (np.abs(at - at[column]) > reach) & np.isfinite(bm)
+    return (float(bm.min()), float(bh.min()), float(bm[far].min()) if far.any() else np.inf,
+            float(bm[column]), recorded)
 
 
 class SubColumns:
@@ -123,6 +143,10 @@ class SubColumns:
     @property
     def lo(self) -> np.ndarray:
         return self._lo
+
+    @property
+    def fr(self) -> np.ndarray:
+        return self._fr
 
     @property
     def hi(self) -> np.ndarray:
@@ -244,9 +268,12 @@ class OnlineFlowMatcher:
 
     def _steps(self, dt: float, spacing: float, novelty_: float, standing_: bool) -> np.ndarray:
         p, u = self.params, self._sub.u
-        e = expected_steps(self._paces, dt, spacing / u)
         k_min = (p.k_plus_1 - 1) * u + 1
         stand = 1.0 if standing_ else p.still_stand
+        if kernel.available():
+            return kernel.step_costs(self._paces, dt, spacing / u, p.step_penalty / u, 1.0 - novelty_, stand,
+                                     p.scale, max(k_min, MAX_STEP * u), k_min)
+        e = expected_steps(self._paces, dt, spacing / u)
         sc = step_costs(e, p.step_penalty / u, 1.0 - novelty_, p.scale, max_step=max(k_min, MAX_STEP * u),
                         stand=stand)
         if sc.shape[1] < k_min:  # the last step's cost repeated (np.pad "edge", without its overhead)
@@ -271,15 +298,16 @@ class OnlineFlowMatcher:
         w = p.index_window * u
         starts, ends = [centre - w], [centre + w + 1]
         held = self._state.cols[self._state.cols >= 0]  # where the tracks held can reach
-        starts.append(held)
-        ends.append(held + k)
         if self._entry.active:  # a walk heading for the route's start may join it there
             starts.append(np.zeros(1, np.int64))
             ends.append(np.array([2 * p.entry_free * u + 1]))
         c = self._bg.cheapest_column()  # the cheapest off-route node is always stepped
         starts.append(np.array([c]))
         ends.append(np.array([c + 1]))
-        return spans_layout(np.concatenate(starts), np.concatenate(ends), k, self._sub.n_sub), near
+        if kernel.available():
+            return kernel.held_layout(held, k, np.concatenate(starts), np.concatenate(ends), k, self._sub.n_sub), near
+        return spans_layout(np.concatenate(starts + [held]), np.concatenate(ends + [held + k]), k,
+                            self._sub.n_sub), near
 
     def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
         p = self.params
@@ -300,25 +328,18 @@ class OnlineFlowMatcher:
             cols_needed = sorted_union(self._sub.lo[stepped], self._sub.hi[stepped])
             frames = self.axis.frame_of[cols_needed]
             frames = frames[frames >= 0]
-        sim = self.route.cos(z, frames)
-        col_cost = np.full(self.axis.frame_of.size, self.c, np.float64)
-        frame_cost = np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32)
-        frame_cost = discount_evidence(frame_cost, self.c, new)
-        col_cost[self._col_of_frame if frames is None else self._col_of_frame[frames]] = frame_cost
-        at = None if real is None else np.where(real >= 0, real, 0)
-        d = np.rint(self._sub.spread_at(col_cost, at) * p.scale).astype(COST)
-        hid = self._hid if at is None else self._hid[at]
-        d = np.where(d < hid + 2 * self._sw, d, BIG)  # dominated: "off route" is cheaper
+        sim, col_cost, d, hid = self._matching_costs(z, frames, real, new)
         entry_cols = self._entry.costs(self.axis.frame_of.size)
-        entry = np.zeros(d.size, COST) if entry_cols is None else \
-            np.rint(self._sub.spread_at(entry_cols, at) * p.scale).astype(COST)
-        # what joining costs where a track may be one frame on (the entry prior rises)
-        entry_ahead = entry if entry_cols is None or at is None else np.rint(self._sub.spread_at(
-            entry_cols, np.minimum(at + sc.shape[1] - 1, self._sub.n_sub - 1)) * p.scale).astype(COST)
-        if real is not None:
-            blocker = real < 0
-            d[blocker], hid = BIG, np.where(blocker, BIG, hid)
-            entry[blocker] = 0
+        if entry_cols is None:
+            entry = entry_ahead = np.zeros(d.size, COST)
+        else:
+            at = None if real is None else np.where(real >= 0, real, 0)
+            entry = np.rint(self._sub.spread_at(entry_cols, at) * p.scale).astype(COST)
+            # what joining costs where a track may be one frame on (the entry prior rises)
+            entry_ahead = entry if at is None else np.rint(self._sub.spread_at(
+                entry_cols, np.minimum(at + sc.shape[1] - 1, self._sub.n_sub - 1)) * p.scale).astype(COST)
+            if real is not None:
+                entry[real < 0] = 0
         pace_cost = np.where(self._paces == 1.0, 0, int(round(p.pace_cost * dt * p.scale))).astype(COST)
         if self._state is None:
             st = first_row(d, hid, self._paces.size, pace_cost, entry)
@@ -339,10 +360,40 @@ class OnlineFlowMatcher:
         # the answer reads every node stepped this frame; only then are the ones that
         # cannot change any later answer let go
         res = self._answer(z, sim, frames, near, col_cost, timestamp, new)
-        self._state, keep = self._prune(self._state, entry_ahead)
-        if keep is not None and self._ptrs and self._ptrs[-1].cols is real and not keep.all():
-            self._ptrs[-1] = self._ptrs[-1].kept(keep)
+        newest = self._ptrs[-1] if self._ptrs and self._ptrs[-1].cols is real and real is not None else None
+        self._state, newest = self._prune(self._state, entry_ahead, newest)
+        if newest is not None:
+            self._ptrs[-1] = newest
         return res
+
+    def _matching_costs(self, z: np.ndarray, frames: np.ndarray | None, real: np.ndarray | None,
+                        novelty_: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The frame's cosines with the route frames ``frames`` (None: all), the cost of
+        every graph column (the hidden cost where no frame was compared), and the
+        matched and off-route costs of the layout ``real`` (None: every sub-column): a
+        matched node dearer than "off route" beside it plus twice the switch cost can
+        never be on a cheapest path, and costs out of reach (as does a blocker). A repeated
+        view's evidence counts ``novelty_`` (``discount_evidence``). One compiled pass on
+        8-bit codes (``kernel.matching_costs``), the same bits."""
+        p = self.params
+        if kernel.available() and self.route.rows.dtype == np.uint8:
+            wq, s, base = self.route.query_vector(z)
+            return kernel.matching_costs(self.route.rows, frames, wq, s, base, self.route.norm, self.c, novelty_,
+                                         self._col_of_frame, self.axis.frame_of.size, self._sub.lo, self._sub.hi,
+                                         self._sub.fr, self._sub.u, real, p.scale, self._hid, self._sw)
+        sim = self.route.cos(z, frames)
+        col_cost = np.full(self.axis.frame_of.size, self.c, np.float64)
+        frame_cost = np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32)
+        frame_cost = discount_evidence(frame_cost, self.c, novelty_)
+        col_cost[self._col_of_frame if frames is None else self._col_of_frame[frames]] = frame_cost
+        at = None if real is None else np.where(real >= 0, real, 0)
+        d = np.rint(self._sub.spread_at(col_cost, at) * p.scale).astype(COST)
+        hid = self._hid if at is None else self._hid[at]
+        d = np.where(d < hid + 2 * self._sw, d, BIG)
+        if real is not None:
+            blocker = real < 0
+            d[blocker], hid = BIG, np.where(blocker, BIG, hid)
+        return sim, col_cost, d, hid
 
     def _gather(self, real: np.ndarray | None) -> tuple[StreamState, np.ndarray | None]:
         """The previous row's costs laid out on this step's columns: a matched node not
@@ -388,7 +439,8 @@ class OnlineFlowMatcher:
         self._bg = bg.fold(real, h, real >= 0)
         return StreamState(st.m, h, st.base, real)
 
-    def _prune(self, st: StreamState, entry_ahead: np.ndarray) -> tuple[StreamState, np.ndarray | None]:
+    def _prune(self, st: StreamState, entry_ahead: np.ndarray,
+               newest: Pointers | None) -> tuple[StreamState, Pointers | None]:
         """Keep only the columns whose matched nodes can change a later answer (sparse
         only). A column not held starts the next frame from the hidden row, so a matched
         node is worth keeping while its own track is cheaper than joining the route there
@@ -397,10 +449,19 @@ class OnlineFlowMatcher:
         No bound on how far above the cheapest node it is: a track far above it may
         still become the answer (a walk begun before the route rejoins it at its start
         through a track that starts about 5 units above the off-route node beside the
-        far end). Hidden costs live on in the hidden row (``_with_background``). Also
-        returns which positions were kept (None: not pruned)."""
+        far end). Hidden costs live on in the hidden row (``_with_background``). The
+        newest pointer row, when it is laid out on the same columns, keeps the same
+        positions (``Pointers.kept``; None when it has nothing to let go)."""
         if st.cols is None:
             return st, None
+        if kernel.available() and st.m.flags.c_contiguous and st.h.flags.c_contiguous:
+            arrays = None if newest is None else (newest.s_m, newest.s_h, newest.flags, newest.paces)
+            m, h, cols, keep, kept, slot = kernel.prune(st.m, st.h, st.cols, entry_ahead, self._sw, self._cap, arrays)
+            if newest is not None and not keep.all():
+                newest = newest.compacted(kept, slot)
+            else:
+                newest = None
+            return StreamState(m, h, st.base, cols), newest
         keep = np.zeros(st.cols.size, bool)
         for m, h in zip(st.m, st.h):  # one pace at a time: a (P, N) temporary is large
             worth = m < h + self._sw + entry_ahead
@@ -409,7 +470,8 @@ class OnlineFlowMatcher:
             keep |= worth
         keep &= st.cols >= 0
         at = np.flatnonzero(keep)  # take() by index: 2.5x faster than a boolean mask on axis 1
-        return StreamState(st.m.take(at, axis=1), st.h.take(at, axis=1), st.base, st.cols[at]), keep
+        kept = StreamState(st.m.take(at, axis=1), st.h.take(at, axis=1), st.base, st.cols[at])
+        return kept, None if newest is None or keep.all() else newest.kept(keep)
 
     def _unseen_cost(self, near: np.ndarray | None, col_cost: np.ndarray) -> int | None:
         """Sparse only: about the least a matched node of a column not stepped this frame
@@ -427,10 +489,9 @@ class OnlineFlowMatcher:
     def _answer(self, z, sim, frames, near, col_cost, timestamp, novelty_: float) -> MatchResult:
         p, st = self.params, self._state
         pace, sub, on = st.best()
-        bm, bh = st.m.min(axis=0), st.h.min(axis=0)
         k_sub = (p.k_plus_1 - 1) * self._sub.u + 1
         recorded = None if self._recorded is None else self._recorded[st.cols if st.cols is not None else slice(None)]
-        conf = confidence_from_margins(bm, bh, st.index_of(sub), on, k_sub, p.scale, p.confidence_tau,
+        conf = confidence_from_margins(st.m, st.h, st.index_of(sub), on, k_sub, p.scale, p.confidence_tau,
                                        recorded, st.cols, self._unseen_cost(near, col_cost))
         col = self._sub.column(sub, col_cost)
         j = self.axis.route_index(col, on)

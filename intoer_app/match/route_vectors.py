@@ -181,14 +181,20 @@ class RouteVectors:
         speed of its float loop); the cosine moves by at most about 5e-6 (Gardens Point
         night on day, 200 frames x 200 route frames: 45 of 40,000 distances moved by one
         unit of ``FlowParams.scale``)."""
-        base = float(self.a @ zq)
         at = None if frames is None else np.asarray(frames)
         norm = self.norm if at is None else self.norm[at]
         if self.rows.dtype != np.uint8:
+            base = float(self.a @ zq)
             return (base + _float_dots(self.rows, at, (self.b * zq).astype(np.float32))) / norm
-        wq, s = quantize16(zq, self.b)
+        wq, s, base = self.query_vector(zq)
         dots = kernel.dot_u8(self.rows, at, wq) if kernel.available() else _float_dots(self.rows, at, wq)
         return ((dots / s + base) / norm).astype(np.float32)
+
+    def query_vector(self, zq: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """The query's side of ``cos`` on 8-bit codes: ``b * zq`` in 16 bits, its scale, and
+        the affine part ``a . zq``: cos = (codes . q / s + base) / norm."""
+        wq, s = quantize16(zq, self.b)
+        return wq, s, float(self.a @ zq)
 
     def _x(self, frames) -> np.ndarray:
         """Standardized rows of ``frames`` as floats, built in place (one float array)."""

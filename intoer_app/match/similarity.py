@@ -121,10 +121,10 @@ class RunningStandardizer:
         one pass over the frame (``kernel.standardize``, the same bits): in numpy they are
         two dozen passes over 8192 values, 0.1-0.2 ms of a frame."""
         if kernel.available() and isinstance(x, np.ndarray) and x.dtype == np.float32 and x.ndim == 1:
-            zu = kernel.standardize(x, self.n0, self.n, self.prior_mean, self.prior_var, self._n0_mean,
-                                    self._n0_var, self._mean, self._m2, _EPS32)
+            z = kernel.standardize(x, self.n0, self.n, self.prior_mean, self.prior_var, self._n0_mean,
+                                   self._n0_var, self._mean, self._m2, _EPS32)
             self.n += 1
-            return l2_normalize(zu[None, :])[0]
+            return z
         mean, std = self.stats()
         z = standardize(x[None, :], mean, std)[0]
         self.update(x)
@@ -161,7 +161,7 @@ def novelty(prev_z: np.ndarray | None, z: np.ndarray, still_cosine: float) -> fl
     if prev_z is None or still_cosine >= 1.0:
         return 1.0
     cos = float(np.dot(prev_z, z))
-    return float(np.clip((1.0 - cos) / (1.0 - still_cosine), 0.0, 1.0))
+    return min(max((1.0 - cos) / (1.0 - still_cosine), 0.0), 1.0)  # np.clip's value, without its call
 
 
 def standing(z: np.ndarray, before: np.ndarray | None, further: np.ndarray | None, drift: float) -> bool:
@@ -193,4 +193,7 @@ def discount_evidence(row: np.ndarray, hidden_cost: float, weight: float | np.nd
         return row
     if w.ndim:
         w = w[:, None]
-    return (hidden_cost - (hidden_cost - row) * w).astype(row.dtype)
+    # the gap in the row's own precision, the rest in double: numpy 2's order (its
+    # Python-float rule), written out so that numpy 1 and the compiled pass agree
+    gap = (row.dtype.type(hidden_cost) - row).astype(np.float64)
+    return (hidden_cost - gap * w).astype(row.dtype)

@@ -157,13 +157,17 @@ class Pointers:
         (``online.OnlineFlowMatcher._prune``) a later backtrace enters it only at a
         held position, so the rest are never read; at the free start of a one-hour
         route the rows kept for the recent path are the matcher's largest arrays."""
-        if self.slot is not None:
-            raise ValueError("Pointers.kept applies once, to a row laid out by position")
         at = np.flatnonzero(keep)
         slot = np.full(keep.size, -1, np.int32)
         slot[at] = np.arange(at.size, dtype=np.int32)
-        return Pointers(*(a.take(at, axis=1) for a in (self.s_m, self.s_h, self.flags, self.paces)),
-                        self.best, self.cols, self.held, slot)
+        return self.compacted(tuple(a.take(at, axis=1) for a in (self.s_m, self.s_h, self.flags, self.paces)), slot)
+
+    def compacted(self, arrays: tuple[np.ndarray, ...], slot: np.ndarray) -> "Pointers":
+        """These pointers with the kept positions' (s_m, s_h, flags, paces) ``arrays`` and
+        ``slot`` (``kept``'s, or the compiled prune's); the layout's lookup is kept."""
+        if self.slot is not None:
+            raise ValueError("Pointers.kept applies once, to a row laid out by position")
+        return Pointers(*arrays, self.best, self.cols, self.held, slot, self._held_cols)
 
     def flag(self, bit: int) -> np.ndarray:
         """(P, N) bool of one bit."""
@@ -189,6 +193,9 @@ class StreamState:
     # the route column of each position (-1: a blocker between runs); None = identity,
     # every column held (see ``online.OnlineFlowMatcher``'s candidate columns)
     cols: np.ndarray | None = None
+    # best()'s answer, once asked: the answer reads it, and the next step again (as where
+    # its row came from) when nothing was let go in between
+    _best: tuple[int, int, bool] | None = field(default=None, repr=False, compare=False)
 
     def column(self, k: int) -> int:
         return int(k) if self.cols is None else int(self.cols[k])
@@ -196,12 +203,16 @@ class StreamState:
     def best(self) -> tuple[int, int, bool]:
         """Cheapest node (pace, column, matched); on a tie matched beats hidden only when
         strictly cheaper (the graph's rule: ties go to "off route"), then lowest pace and
-        column. The column is the route's (not the position in a compact layout)."""
-        pm, jm = np.unravel_index(int(np.argmin(self.m)), self.m.shape)
-        ph, jh = np.unravel_index(int(np.argmin(self.h)), self.h.shape)
-        if self.m[pm, jm] < self.h[ph, jh]:
-            return int(pm), self.column(jm), True
-        return int(ph), self.column(jh), False
+        column. The column is the route's (not the position in a compact layout). The
+        costs must not change once it is asked (a step makes a new state)."""
+        if self._best is None:
+            pm, jm = np.unravel_index(int(np.argmin(self.m)), self.m.shape)
+            ph, jh = np.unravel_index(int(np.argmin(self.h)), self.h.shape)
+            if self.m[pm, jm] < self.h[ph, jh]:
+                self._best = int(pm), self.column(jm), True
+            else:
+                self._best = int(ph), self.column(jh), False
+        return self._best
 
     def index_of(self, column: int) -> int:
         """Position of a route column in this state (-1: not held)."""
@@ -258,7 +269,17 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
             behind_m, behind_h = old_m[:, tail:], old_h[:, tail:]
             for out, x in zip((m, h, s_m, s_h, flags, paces), part):
                 out[:, a:b] = x[:, a - a0:]
-    lo = min(int(m.min()), int(h.min()))
+    lo = settle(m, h, flags, relocalize)
+    return StreamState(m, h, st.base + lo), Pointers(s_m, s_h, flags, paces, came_from)
+
+
+def settle(m: np.ndarray, h: np.ndarray, flags: np.ndarray, relocalize: int | None) -> int:
+    """The new row made relative to its cheapest node, in place (returns what was taken
+    off), then every node above ``relocalize`` (None: no cap) set to it and flagged
+    (``JUMP_M``, ``JUMP_H``): such a node's path is "found again" rather than followed."""
+    if kernel.available() and kernel._int_rows(m, h) and flags.flags.c_contiguous:
+        return kernel.settle(m, h, flags, relocalize)
+    lo = min(int(m.min()), int(h.min())) if m.size else 0
     m -= lo
     h -= lo
     if relocalize is not None:
@@ -269,7 +290,7 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
             # 0.7 ms on a 9 x 12,000 row)
             np.bitwise_or(flags, over.view(np.uint8) * np.uint8(bit), out=flags)
             np.minimum(x, relocalize, out=x)
-    return StreamState(m, h, st.base + lo), Pointers(s_m, s_h, flags, paces, came_from)
+    return lo
 
 
 def _step_columns(m0: np.ndarray, h0: np.ndarray, d: np.ndarray, c: np.ndarray, sc: np.ndarray,
