@@ -40,4 +40,10 @@ extras="${INTOER_EXTRAS:-test}"
 .venv/bin/python -c "import intoer_app, onnxruntime, ortools, cv2" \
     || { echo "setup: the installation is incomplete" >&2; exit 1; }
 kernel=$(.venv/bin/python -c "from intoer_app.match import kernel; print('compiled' if kernel.available() else 'numpy (no C compiler at install)')")
+# this script installs a C compiler, so without the compiled loops their build failed:
+# pip's optional build says nothing, and the kernel's tests would skip
+if [ "${kernel}" != compiled ] && [ "${INTOER_KERNEL:-}" != numpy ] && command -v cc >/dev/null 2>&1; then
+    echo "setup: intoer_app/match/_kernel.c did not build with this machine's C compiler ('.venv/bin/python -m pip install -v -e .' shows why)" >&2
+    exit 1
+fi
 echo "setup: ready (.venv, extras: ${extras}, matcher step: ${kernel})"

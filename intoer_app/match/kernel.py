@@ -336,8 +336,7 @@ def prune(m: np.ndarray, h: np.ndarray, cols: np.ndarray, ahead: np.ndarray, swi
     their own buffers: the caller lets the arrays it passed go."""
     n_p, n = m.shape
     cols, ahead = np.ascontiguousarray(cols, np.int64), np.ascontiguousarray(ahead, _I32)
-    if (m.dtype != _I32 or h.dtype != _I32 or not m.flags.c_contiguous or not h.flags.c_contiguous
-            or h.shape != m.shape or cols.shape != (n,) or ahead.shape != (n,)):
+    if not _int_rows(m, h) or cols.shape != (n,) or ahead.shape != (n,):
         raise ValueError("compiled prune: the rows' shapes do not agree")
     if pointers is not None and any(a.dtype != np.uint8 or not a.flags.c_contiguous or a.shape != m.shape
                                     for a in pointers):
@@ -353,10 +352,17 @@ def prune(m: np.ndarray, h: np.ndarray, cols: np.ndarray, ahead: np.ndarray, swi
         raise MemoryError("compiled prune: out of memory")
 
     def front(a: np.ndarray) -> np.ndarray:
-        return a.reshape(-1)[:n_p * k].reshape(n_p, k)
+        """The kept columns: a view of their buffer, or a copy of their own when the
+        buffer is over 256 KB (the free start's rows, 9 x 216k at 36k frames, and the
+        pointer rows kept for nine frames after it: such buffers must go, as numpy's
+        ``take`` lets them; a frame's rows on a walk are smaller and stay)."""
+        kept_part = a.reshape(-1)[:n_p * k].reshape(n_p, k)
+        whole = a.base if isinstance(a.base, np.ndarray) else a
+        return kept_part.copy() if k < n and whole.nbytes > 1 << 18 else kept_part
 
     kept = None if pointers is None else tuple(front(a) for a in pointers)
-    return front(m), front(h), cols_out[:k], keep, kept, slot
+    cols_kept = cols_out[:k].copy() if k < n and cols_out.nbytes > 1 << 18 else cols_out[:k]
+    return front(m), front(h), cols_kept, keep, kept, slot
 
 
 def margin_terms(m: np.ndarray, h: np.ndarray, column: int, reach: int, real: np.ndarray | None,
@@ -364,8 +370,7 @@ def margin_terms(m: np.ndarray, h: np.ndarray, column: int, reach: int, real: np
     """``online.margin_terms`` in C, from the newest row's (P, L) int32 ``m`` and ``h``
     (each column's cheapest pace taken here): the same integers, as floats, inf for none."""
     n_p, n = m.shape
-    if (m.dtype != _I32 or h.dtype != _I32 or not m.flags.c_contiguous or not h.flags.c_contiguous
-            or h.shape != m.shape or not 0 <= column < n):
+    if not _int_rows(m, h) or not 0 <= column < n:
         raise ValueError("compiled margins: the rows' shapes do not agree")
     if cols is not None:
         cols = np.ascontiguousarray(cols, np.int64)
