@@ -819,15 +819,20 @@ CLONES int intoer_gather(int P, int64_t L, const int64_t *real, int64_t S, const
  * is written), their columns into cols_out; with s_m (not 0) the row's pointers (four
  * P x L uint8 arrays) likewise, and slot[j] the kept position of j (-1: none). Returns K,
  * -1 for a row too wide, -2 out of memory. */
-INLINE void compact_u8(int P, int64_t L, int64_t K, const int32_t *at, uint8_t *a)
-{
-    for (int p = 0; p < P; p++) {
-        uint8_t *o = a + (int64_t)p * K;  /* o and i are the same array */
-        const uint8_t *i = a + (int64_t)p * L;
-        for (int64_t q = 0; q < K; q++)
-            o[q] = i[at[q]];
+/* a P x L array's columns at[0 .. K - 1] moved to the front as P x K, in place (o and i
+ * are the same array: no column moves right) */
+#define COMPACT_OF(name, T)                                                              \
+    INLINE void name(int P, int64_t L, int64_t K, const int32_t *at, T *a)            \
+    {                                                                                 \
+        for (int p = 0; p < P; p++) {                                                 \
+            T *o = a + (int64_t)p * K;                                                \
+            const T *i = a + (int64_t)p * L;                                          \
+            for (int64_t q = 0; q < K; q++)                                           \
+                o[q] = i[at[q]];                                                      \
+        }                                                                             \
     }
-}
+COMPACT_OF(compact_u8, uint8_t)
+COMPACT_OF(compact_i32, int32_t)
 
 CLONES int64_t intoer_prune(int P, int64_t L, int32_t *m, int32_t *h, const int64_t *cols, const int32_t *ahead,
                             int32_t sw, int has_cap, int32_t cap, int64_t *cols_out, uint8_t *keep,
@@ -858,14 +863,8 @@ CLONES int64_t intoer_prune(int P, int64_t L, int32_t *m, int32_t *h, const int6
             at[K++] = (int32_t)j;
         }
     }
-    for (int p = 0; p < P; p++) {
-        int32_t *mo = m + (int64_t)p * K, *ho = h + (int64_t)p * K;  /* in place, as compact_u8 */
-        const int32_t *mi = m + (int64_t)p * L, *hi = h + (int64_t)p * L;
-        for (int64_t q = 0; q < K; q++) {
-            mo[q] = mi[at[q]];
-            ho[q] = hi[at[q]];
-        }
-    }
+    compact_i32(P, L, K, at, m);
+    compact_i32(P, L, K, at, h);
     if (s_m) {
         compact_u8(P, L, K, at, s_m);
         compact_u8(P, L, K, at, s_h);

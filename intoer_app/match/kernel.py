@@ -129,8 +129,9 @@ def step_columns(m0: np.ndarray, h0: np.ndarray, d: np.ndarray, c: np.ndarray, s
     return m, h, s_m, s_h, flags, paces
 
 
-def _int_rows(m: np.ndarray, h: np.ndarray) -> bool:
-    """Whether ``m`` and ``h`` are rows the compiled passes read as they are."""
+def int_rows(m: np.ndarray, h: np.ndarray) -> bool:
+    """Whether ``m`` and ``h`` are (P, N) rows of costs the compiled passes read as they
+    are (contiguous int32 of one shape); callers fall back to numpy otherwise."""
     return (m.dtype == _I32 and h.dtype == _I32 and m.flags.c_contiguous and h.flags.c_contiguous
             and m.shape == h.shape and m.ndim == 2)
 
@@ -153,7 +154,7 @@ def step_costs(paces: np.ndarray, dt: float, spacing: float, penalty: float, sti
 def settle(m: np.ndarray, h: np.ndarray, flags: np.ndarray, cap: int | None) -> int:
     """``stream.settle`` in C, in place: the row less its least value (returned), then
     capped and flagged."""
-    if not _int_rows(m, h) or flags.dtype != np.uint8 or not flags.flags.c_contiguous or flags.shape != m.shape:
+    if not int_rows(m, h) or flags.dtype != np.uint8 or not flags.flags.c_contiguous or flags.shape != m.shape:
         raise ValueError("compiled settle: the rows' shapes do not agree")
     return int(_LIB.intoer_settle(m.shape[0], m.shape[1], _ptr(m), _ptr(h), _ptr(flags), int(cap is not None),
                                   int(cap or 0)))
@@ -336,7 +337,7 @@ def prune(m: np.ndarray, h: np.ndarray, cols: np.ndarray, ahead: np.ndarray, swi
     their own buffers: the caller lets the arrays it passed go."""
     n_p, n = m.shape
     cols, ahead = np.ascontiguousarray(cols, np.int64), np.ascontiguousarray(ahead, _I32)
-    if not _int_rows(m, h) or cols.shape != (n,) or ahead.shape != (n,):
+    if not int_rows(m, h) or cols.shape != (n,) or ahead.shape != (n,):
         raise ValueError("compiled prune: the rows' shapes do not agree")
     if pointers is not None and any(a.dtype != np.uint8 or not a.flags.c_contiguous or a.shape != m.shape
                                     for a in pointers):
@@ -370,7 +371,7 @@ def margin_terms(m: np.ndarray, h: np.ndarray, column: int, reach: int, real: np
     """``online.margin_terms`` in C, from the newest row's (P, L) int32 ``m`` and ``h``
     (each column's cheapest pace taken here): the same integers, as floats, inf for none."""
     n_p, n = m.shape
-    if not _int_rows(m, h) or not 0 <= column < n:
+    if not int_rows(m, h) or not 0 <= column < n:
         raise ValueError("compiled margins: the rows' shapes do not agree")
     if cols is not None:
         cols = np.ascontiguousarray(cols, np.int64)

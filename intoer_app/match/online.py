@@ -74,7 +74,7 @@ def confidence_from_margins(bm: np.ndarray, bh: np.ndarray, column: int, matched
     ``elsewhere`` the least a matched node of a column not held may cost (an alternative
     to either answer)."""
     reach = 2 * (k_plus_1 - 1)
-    if kernel.available() and bm.ndim == 2 and bm.dtype == COST and bh.dtype == COST:
+    if kernel.available() and kernel.int_rows(bm, bh):
         cm, ch, far, own, recorded = kernel.margin_terms(bm, bh, column, reach, real, cols)
     else:
         cm, ch, far, own, recorded = margin_terms(bm, bh, column, reach, real, cols)
@@ -454,7 +454,7 @@ class OnlineFlowMatcher:
         positions (``Pointers.kept``; None when it has nothing to let go)."""
         if st.cols is None:
             return st, None
-        if kernel.available() and st.m.flags.c_contiguous and st.h.flags.c_contiguous:
+        if kernel.available() and kernel.int_rows(st.m, st.h):
             arrays = None if newest is None else (newest.s_m, newest.s_h, newest.flags, newest.paces)
             m, h, cols, keep, kept, slot = kernel.prune(st.m, st.h, st.cols, entry_ahead, self._sw, self._cap, arrays)
             if newest is not None and not keep.all():

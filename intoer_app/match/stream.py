@@ -277,7 +277,7 @@ def settle(m: np.ndarray, h: np.ndarray, flags: np.ndarray, relocalize: int | No
     """The new row made relative to its cheapest node, in place (returns what was taken
     off), then every node above ``relocalize`` (None: no cap) set to it and flagged
     (``JUMP_M``, ``JUMP_H``): such a node's path is "found again" rather than followed."""
-    if kernel.available() and kernel._int_rows(m, h) and flags.flags.c_contiguous:
+    if kernel.available() and kernel.int_rows(m, h) and flags.flags.c_contiguous:
         return kernel.settle(m, h, flags, relocalize)
     lo = min(int(m.min()), int(h.min())) if m.size else 0
     m -= lo
