@@ -7,7 +7,10 @@ recorded at 10 frames/s, and walked by Nordland winter frames at 10 frames/s, in
 process with BLAS at one thread. For each length, ``FlowParams(candidates=...)`` "all"
 (every column every frame: the exact mode) and "auto" (shipped) each get 30 untimed
 pushes (the first frame steps every column in both) and ``--pushes`` timed ones. Prints
-the table and draws ``docs/img/match_growth.png`` (log-log: the slope is the growth law).
+the table and draws ``docs/img/match_growth.png`` (log-log: the slope is the growth law)
+with, for comparison, the sliding-window matcher's times as issue 13 measured them (W = 30
+re-solved every frame, which W = 10 made about 3x faster; not re-measured here: that code
+is gone).
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ from intoer_app.match import FlowParams  # noqa: E402
 
 NL = Path(__file__).resolve().parents[2] / "shared" / "datasets" / "nordland_seqslam_64x32"
 WARMUP = 30
+# issue 13's table (2-core x86, before the streaming matcher, W = 30): frames -> push median ms
+SLIDING_WINDOW_MS = {200: 11.0, 1000: 32.0, 10000: 330.0, 100000: 2750.0}
 
 
 def p50_ms(route: Path, queries: np.ndarray, mode: str, pushes: int) -> float:
@@ -72,8 +77,11 @@ def main(argv: list[str] | None = None) -> int:
     for mode, name in (("all", "exact"), ("auto", "sparse (shipped)")):
         y = np.asarray(rows[mode])
         print(f"{name}: slope {np.polyfit(np.log10(x), np.log10(y), 1)[0]:.2f} (log ms per log frames)")
+    old = sorted(SLIDING_WINDOW_MS.items())
     loglog_png(a.png, {"exact: every column": (x, np.asarray(rows["all"])),
-                       "sparse (shipped)": (x, np.asarray(rows["auto"]))},
+                       "sparse (shipped)": (x, np.asarray(rows["auto"])),
+                       "sliding window W=30 (issue 13)": (np.array([k for k, _ in old], float),
+                                                          np.array([v for _, v in old]))},
                "route frames", "ms per frame (p50)", "match time vs route length")
     print(f"wrote {a.png}")
     return 0

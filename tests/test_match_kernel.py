@@ -459,3 +459,43 @@ def test_compiled_held_layout_is_the_layout_of_all_its_spans():
         np.testing.assert_array_equal(got, want, err_msg=f"trial {trial}")
     with pytest.raises(ValueError, match="not sorted"):
         kernel.held_layout(np.array([5, 3]), 2, np.zeros(0, np.int64), np.zeros(0, np.int64), 2, 10)
+
+
+def test_pointer_is_numpys_address():
+    """``kernel._ptr`` (the buffer protocol, numpy's own ``ctypes.data`` where that cannot
+    serve) gives every array's first value: writable, read-only, empty, offset and strided
+    views, as the compiled passes are handed them."""
+    a = np.arange(40, dtype=np.int32)
+    cases = [a, a[7:], a.reshape(4, 10)[1:, 2:], np.frombuffer(a.tobytes(), np.int32), np.zeros(0, np.int64),
+             np.broadcast_to(a, (3, 40)), a.astype(np.uint8)[5:]]
+    for x in cases:
+        assert kernel._ptr(x) == x.ctypes.data
+
+
+@needs_kernel
+def test_compiled_costs_refuse_arrays_that_do_not_agree():
+    """The route side of the compiled costs is checked once, when the matcher is built:
+    codes that are not 8-bit, norms of another length, a query vector of another length or
+    type, a layout past the route's sub-columns."""
+    rng = np.random.default_rng(5)
+    n, dim = 12, 16
+    codes = rng.integers(0, 256, (n, dim)).astype(np.uint8)
+    cols = np.arange(n, dtype=np.int64)
+    args = dict(norm=np.ones(n, np.float32), col_of_frame=cols, n_cols=n, lo=cols, hi=cols,
+                fr=np.zeros(n), u=1, hid=np.full(n, 900, np.int32), c=0.9, scale=1000, switch=300)
+    costs = kernel.RouteCosts(codes, **args)
+    w = rng.integers(-300, 300, dim).astype(np.int16)
+    sim, col_cost, d, hid = costs(None, w, 1.0, 0.0, 1.0, None)
+    assert sim.shape == (n,) and col_cost.shape == (n,) and d.shape == (n,) and hid is costs.hid
+    with pytest.raises(ValueError, match="uint8"):
+        kernel.RouteCosts(codes.astype(np.int16), **args)
+    with pytest.raises(ValueError, match="do not agree"):
+        kernel.RouteCosts(codes, **dict(args, norm=np.ones(n + 1, np.float32)))
+    with pytest.raises(ValueError, match="int16"):
+        costs(None, w.astype(np.int32), 1.0, 0.0, 1.0, None)
+    with pytest.raises(ValueError, match="int16"):
+        costs(None, w[:-1], 1.0, 0.0, 1.0, None)
+    with pytest.raises(ValueError, match="sub-columns"):
+        costs(np.arange(3), w, 1.0, 0.0, 1.0, np.array([0, 1, n]))
+    with pytest.raises(IndexError, match="outside the route"):
+        costs(np.array([0, n]), w, 1.0, 0.0, 1.0, np.array([0, 1]))

@@ -442,14 +442,33 @@ WIDE_CLONES void intoer_dot_u8(const uint8_t *rows, int64_t D, const int64_t *at
  * to even; BIG where the off-route node hid[at] plus sw2 is no dearer, or a blocker;
  * hid_out[i] = hid[at] (BIG at a blocker), when asked. numpy's operations in numpy's
  * order, so the same bits (tests/test_match_kernel.py). */
-WIDE_CLONES void intoer_matching_costs(const uint8_t *rows, int64_t D, const int64_t *frames, int64_t F,
-                                       const int16_t *w, double s, double base, const float *norm,
-                                       double c, double weight, const int64_t *col_of_frame, int64_t n_cols,
-                                       double *col_cost, float *sim, int u, const int64_t *lo,
-                                       const int64_t *hi, const double *fr, const int64_t *real, int64_t L,
-                                       double scale, const int32_t *hid, int32_t sw2, int32_t *d,
-                                       int32_t *hid_out)
+/* the route's side of a frame's matching costs, the same every frame: set once by
+ * kernel.RouteCosts, so a frame passes only its own arrays */
+typedef struct {
+    const uint8_t *rows;
+    int64_t D, n;
+    const float *norm;
+    const int64_t *col_of_frame;
+    int64_t n_cols;
+    const int64_t *lo, *hi;
+    const double *fr;
+    int64_t u;
+    const int32_t *hid;
+    double c, scale;
+    int64_t sw2;
+} CostsRoute;
+
+WIDE_CLONES void intoer_matching_costs(const CostsRoute *r, const int64_t *frames, int64_t F,
+                                       const int16_t *w, double s, double base, double weight,
+                                       const int64_t *real, int64_t L, double *col_cost, float *sim,
+                                       int32_t *d, int32_t *hid_out)
 {
+    const uint8_t *rows = r->rows;
+    const int64_t D = r->D, n_cols = r->n_cols, u = r->u, *col_of_frame = r->col_of_frame, *lo = r->lo,
+                  *hi = r->hi;
+    const float *norm = r->norm;
+    const double *fr = r->fr, c = r->c, scale = r->scale;
+    const int32_t *hid = r->hid, sw2 = (int32_t)r->sw2;
     for (int64_t i = 0; i < F; i++) {
         const int64_t f = frames ? frames[i] : i;
         const int64_t dot = dot_u8(rows + f * D, w, D, frames && i + 1 < F ? rows + frames[i + 1] * D : 0);
@@ -935,14 +954,14 @@ int intoer_margin_terms(int P, int64_t L, const int32_t *m, const int32_t *h, co
  * summed as numpy's float32 reduction sums (pairwise_sum; sq: room for the D squares).
  * mean, m2 (the Welford state) are updated in place; n is the count before this frame. */
 INLINE void standardize_learn(int64_t D, const float *restrict x, const float *restrict mu,
-                              const float *restrict sd, float eps, double n1, double *restrict mean,
+                              const float *restrict sd, float eps, double inv_n1, double *restrict mean,
                               double *restrict m2, float *restrict zu)
 {
     for (int64_t i = 0; i < D; i++) {
         const float s = sd[i];
         zu[i] = (x[i] - mu[i]) / (s != s || s > eps ? s : eps); /* np.maximum keeps a NaN */
         const double xi = (double)x[i], d = xi - mean[i];
-        const double after = mean[i] + d / n1;
+        const double after = mean[i] + d * inv_n1;
         mean[i] = after;
         m2[i] += (xi - after) * d;
     }
@@ -982,7 +1001,9 @@ CLONES void intoer_standardize(int64_t D, const float *x, double n0, int64_t n, 
                                const double *prior_var, const double *n0_mean, const double *n0_var,
                                double *mean, double *m2, float eps, float *zu, float *sq)
 {
-    const double dn = (double)n, tot = n0 + dn, n1 = (double)(n + 1);
+    /* one division each, then products, as similarity.py does (the divisions by tot and
+     * n + 1 of every value were a third of the pass: 31 -> 14 us for 8192 values) */
+    const double dn = (double)n, tot = n0 + dn, inv_tot = 1.0 / tot, inv_n1 = 1.0 / (double)(n + 1);
     float mu[1024], sd[1024]; /* a block of the frame's statistics, as float */
     for (int64_t a = 0; a < D; a += 1024) {
         const int64_t L = D - a < 1024 ? D - a : 1024;
@@ -1001,12 +1022,12 @@ CLONES void intoer_standardize(int64_t D, const float *x, double n0, int64_t n, 
         } else {
             for (int64_t i = 0; i < L; i++) {
                 const double delta = me[i] - pm[i];
-                const double between = ((delta * delta) * n0) * dn / tot;
-                mu[i] = (float)((nm[i] + me[i] * dn) / tot);
-                sd[i] = (float)sqrt(((nv[i] + mm[i]) + between) / tot);
+                const double between = ((delta * delta) * n0) * dn * inv_tot;
+                mu[i] = (float)((nm[i] + me[i] * dn) * inv_tot);
+                sd[i] = (float)sqrt(((nv[i] + mm[i]) + between) * inv_tot);
             }
         }
-        standardize_learn(L, x + a, mu, sd, eps, n1, mean + a, m2 + a, zu + a);
+        standardize_learn(L, x + a, mu, sd, eps, inv_n1, mean + a, m2 + a, zu + a);
     }
     /* unit length (similarity.l2_normalize): the squares (in sq, D floats), summed as numpy
      * sums them; a NaN length stays NaN, as np.maximum keeps it */
@@ -1121,16 +1142,37 @@ int64_t intoer_held_layout(int64_t H, const int64_t *held, int64_t width, int64_
  * v = x (float), or scale[i] * x[i] as a float product when scale is given, read as
  * doubles: q = rint(v * s) with s = 32767 / max |v| (1 when that is 0 or not finite), as
  * numpy's float64 arithmetic has it (rint: to nearest, ties to even). Returns s. */
+/* the largest |v| (exact in float: a float's double is the same number) in 16 lanes, so
+ * the loop is vectorized (a running maximum of one variable is not: 15 -> 4 us for 8192
+ * values); bad when one is not finite. The maximum does not depend on the order. */
+INLINE float abs_max(int64_t D, const float *restrict x, const float *restrict scale, int *bad)
+{
+    float lane[16] = {0.0f};
+    int nf = 0;
+    int64_t i = 0;
+    for (; i + 16 <= D; i += 16)
+        for (int j = 0; j < 16; j++) {
+            const float a = fabsf(scale ? scale[i + j] * x[i + j] : x[i + j]);
+            nf |= !(a <= FLT_MAX);
+            lane[j] = a > lane[j] ? a : lane[j];
+        }
+    for (; i < D; i++) {
+        const float a = fabsf(scale ? scale[i] * x[i] : x[i]);
+        nf |= !(a <= FLT_MAX);
+        lane[0] = a > lane[0] ? a : lane[0];
+    }
+    float top = 0.0f;
+    for (int j = 0; j < 16; j++)
+        top = lane[j] > top ? lane[j] : top;
+    *bad = nf;
+    return top;
+}
+
 CLONES double intoer_quantize16(int64_t D, const float *x, const float *scale, int16_t *q)
 {
-    double top = 0.0;
-    int finite = 1;
-    for (int64_t i = 0; i < D; i++) {
-        const double v = scale ? (double)(scale[i] * x[i]) : (double)x[i];
-        const double a = fabs(v);
-        finite &= a <= DBL_MAX;
-        top = a > top ? a : top;
-    }
+    int bad;
+    const double top = scale ? (double)abs_max(D, x, scale, &bad) : (double)abs_max(D, x, 0, &bad);
+    const int finite = !bad;
     const double s = finite && top > 0.0 ? 32767.0 / top : 1.0;
     for (int64_t i = 0; i < D; i++) {
         const double v = scale ? (double)(scale[i] * x[i]) : (double)x[i];

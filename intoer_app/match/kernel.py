@@ -21,9 +21,9 @@ tie-breaking in one pass each, so the answers are the numpy ones
 - ``spans_layout``, ``held_layout``: the step's columns from the spans it needs
   (``online.spans_layout``), after numpy's sort, or merging the held columns' spans
   (sorted already) with the few others;
-- ``standardize``: the query's running statistics, applied and then learnt from
+- ``Standardizer``: the query's running statistics, applied and then learnt from
   (``similarity.RunningStandardizer.push``), in double and float to the bit;
-- ``matching_costs``: a frame's matching costs from the route's codes: the cosines,
+- ``RouteCosts``: a frame's matching costs from the route's codes: the cosines,
   the evidence weight, the sub-columns' blend and the off-route test
   (``online.OnlineFlowMatcher._matching_costs``);
 - ``dot_u8``, ``dot_i8``, ``top_i8``: the route's 8-bit codes, its principal axes and its
@@ -59,9 +59,8 @@ _SIGNATURES = {  # C function: (return type, argument types), as _kernel.c decla
     "intoer_spans_layout": (_I64, [_I64, _P, _P, _I64, _P, _I64]),
     "intoer_prune": (_I64, [_INT, _I64, _P, _P, _P, _P, _C32, _INT, _C32, _P, _P, _P, _P, _P, _P, _P]),
     "intoer_margin_terms": (_INT, [_INT, _I64, _P, _P, _P, _P, _I64, _I64, _P]),
-    "intoer_matching_costs": (None, [_P, _I64, _P, _I64, _P, ctypes.c_double, ctypes.c_double, _P, ctypes.c_double,
-                                     ctypes.c_double, _P, _I64, _P, _P, _INT, _P, _P, _P, _P, _I64,
-                                     ctypes.c_double, _P, _C32, _P, _P]),
+    "intoer_matching_costs": (None, [_P, _P, _I64, _P, ctypes.c_double, ctypes.c_double, ctypes.c_double, _P,
+                                     _I64, _P, _P, _P, _P]),
     "intoer_settle": (_I64, [_INT, _I64, _P, _P, _P, _INT, _C32]),
     "intoer_step_costs": (_I64, [_INT, _P, ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double,
                                  ctypes.c_double, ctypes.c_double, _I64, _I64, _P]),
@@ -97,8 +96,18 @@ def available() -> bool:
     return _LIB is not None
 
 
+_char_at, _address = ctypes.c_char.from_buffer, ctypes.addressof
+_NONE = np.iinfo(np.int64).max  # margin_terms: no such node
+
+
 def _ptr(a: np.ndarray) -> int:
-    return a.ctypes.data
+    """The address of ``a``'s first value. Through the buffer protocol where ``a`` is
+    writable and not empty (0.2 us; ``a.ctypes.data`` builds an object: 0.9 us, and a
+    frame passes about 30 arrays to C)."""
+    try:
+        return _address(_char_at(a))
+    except (TypeError, ValueError):  # read-only or empty
+        return a.ctypes.data
 
 
 def step_columns(m0: np.ndarray, h0: np.ndarray, d: np.ndarray, c: np.ndarray, sc: np.ndarray,
@@ -106,18 +115,18 @@ def step_columns(m0: np.ndarray, h0: np.ndarray, d: np.ndarray, c: np.ndarray, s
                  pace_switch: np.ndarray | None) -> tuple[np.ndarray, ...]:
     """``stream._step_columns`` in C, over ``m0`` and ``h0`` in place (they are consumed
     when they are contiguous int32, as the matcher's are)."""
-    m = np.ascontiguousarray(m0, _I32)
-    h = np.ascontiguousarray(h0, _I32)
+    m, h = np.ascontiguousarray(m0, _I32), np.ascontiguousarray(h0, _I32)
     n_p, n = m.shape
     k = sc.shape[1]
-    d, c, entry, pace_cost = (np.ascontiguousarray(x, _I32) for x in (d, c, entry, pace_cost))
-    sc = np.ascontiguousarray(sc, _I32)
+    # one call each, no generators: on a 200-frame route the wrapper is a tenth of the step
+    d, c, entry = np.ascontiguousarray(d, _I32), np.ascontiguousarray(c, _I32), np.ascontiguousarray(entry, _I32)
+    pace_cost, sc = np.ascontiguousarray(pace_cost, _I32), np.ascontiguousarray(sc, _I32)
     ps = None if pace_switch is None else np.ascontiguousarray(pace_switch, _I32)
-    if any(x.size != n for x in (d, c, entry)) or pace_cost.size != n_p or sc.shape[0] != n_p \
+    if d.size != n or c.size != n or entry.size != n or pace_cost.size != n_p or sc.shape[0] != n_p \
             or (ps is not None and ps.shape != (n_p, n_p)) or h.shape != m.shape:
         raise ValueError("compiled step: the rows' shapes do not agree")
     out = np.empty((4, n_p, n), np.uint8)  # one allocation: the four rows are read and kept together
-    s_m, s_h, flags, paces = out
+    s_m, s_h, flags, paces = out[0], out[1], out[2], out[3]
     at, size = _ptr(out), n_p * n
     rc = _LIB.intoer_step_columns(n_p, n, k, _ptr(m), _ptr(h), _ptr(d), _ptr(c), _ptr(sc), int(switch),
                                   _ptr(entry), _ptr(pace_cost), None if ps is None else _ptr(ps),
@@ -187,42 +196,73 @@ def dot_u8(rows: np.ndarray, at: np.ndarray | None, w: np.ndarray) -> np.ndarray
     return out
 
 
-def matching_costs(rows: np.ndarray, frames: np.ndarray | None, w: np.ndarray, s: float, base: float,
-                   norm: np.ndarray, c: float, weight: float, col_of_frame: np.ndarray, n_cols: int,
-                   lo: np.ndarray, hi: np.ndarray, fr: np.ndarray, u: int, real: np.ndarray | None,
-                   scale: float, hid: np.ndarray, switch: int) -> tuple[np.ndarray, ...]:
+class _CostsRoute(ctypes.Structure):
+    """``CostsRoute`` of ``_kernel.c``, field for field."""
+
+    _fields_ = [("rows", _P), ("D", _I64), ("n", _I64), ("norm", _P), ("col_of_frame", _P), ("n_cols", _I64),
+                ("lo", _P), ("hi", _P), ("fr", _P), ("u", _I64), ("hid", _P), ("c", ctypes.c_double),
+                ("scale", ctypes.c_double), ("sw2", _I64)]
+
+
+class RouteCosts:
     """``online.OnlineFlowMatcher._matching_costs`` in one C pass: (sim, col_cost, d, hid)
-    of the route's 8-bit codes ``rows`` against the query's 16-bit ``w`` (scale ``s``,
-    affine part ``base``), on the layout ``real`` (None: every sub-column; then ``hid``
-    itself comes back)."""
-    rows, w = _operands(rows, np.uint8, w)
-    n = rows.shape[0]
-    idx = None if frames is None else np.ascontiguousarray(frames, np.int64)
-    count = n if idx is None else idx.size
-    if idx is not None and idx.size and (idx.min() < 0 or idx.max() >= n):
-        raise IndexError("compiled costs: a frame is outside the route")
-    lo, hi, cof = (np.ascontiguousarray(x, np.int64) for x in (lo, hi, col_of_frame))
-    fr, norm, hid = np.ascontiguousarray(fr, np.float64), np.ascontiguousarray(norm, np.float32), \
-        np.ascontiguousarray(hid, _I32)
-    n_sub = lo.size
-    lay = None if real is None else np.ascontiguousarray(real, np.int64)
-    # shapes only: the values of lo, hi and col_of_frame are the matcher's own, built with
-    # the route (SubColumns, RouteAxis); a scan of them would read the whole route's
-    # columns every frame (0.5 ms at 100k frames)
-    if (hi.shape != (n_sub,) or fr.shape != (n_sub,) or hid.shape != (n_sub,) or norm.shape != (n,)
-            or cof.shape != (n,) or n > n_cols or (lay is not None and lay.size and lay.max() >= n_sub)
-            or (u == 1 and n_sub > n_cols)):
-        raise ValueError("compiled costs: the route's arrays do not agree")
-    size = n_sub if lay is None else lay.size
-    sim, col_cost = np.empty(count, np.float32), np.empty(int(n_cols), np.float64)
-    d = np.empty(size, _I32)
-    hid_out = None if lay is None else np.empty(size, _I32)
-    _LIB.intoer_matching_costs(_ptr(rows), rows.shape[1], None if idx is None else _ptr(idx), count, _ptr(w),
-                               float(s), float(base), _ptr(norm), float(c), float(weight), _ptr(cof), int(n_cols),
-                               _ptr(col_cost), _ptr(sim), int(u), _ptr(lo), _ptr(hi), _ptr(fr),
-                               None if lay is None else _ptr(lay), size, float(scale), _ptr(hid),
-                               2 * int(switch), _ptr(d), None if hid_out is None else _ptr(hid_out))
-    return sim, col_cost, d, hid if hid_out is None else hid_out
+    of the route's 8-bit codes ``rows`` against a query's 16-bit vector. The route's side
+    (its codes and norms, the columns of its frames, the sub-columns' blend, the off-route
+    costs ``hid``, the hidden cost ``c``, the scale and the switch cost) is checked and
+    handed to C once, when the matcher is built: on a 200-frame route the checks and the
+    arguments of every frame took 25 of its 90 us."""
+
+    def __init__(self, rows: np.ndarray, norm: np.ndarray, col_of_frame: np.ndarray, n_cols: int,
+                 lo: np.ndarray, hi: np.ndarray, fr: np.ndarray, u: int, hid: np.ndarray, c: float,
+                 scale: float, switch: int) -> None:
+        if np.asarray(rows).dtype != np.uint8 or np.ndim(rows) != 2:
+            raise ValueError("compiled costs: the route's codes must be (N, D) uint8")
+        rows = np.ascontiguousarray(rows)
+        n, self.dim = rows.shape
+        lo, hi, cof = (np.ascontiguousarray(x, np.int64) for x in (lo, hi, col_of_frame))
+        fr, norm, hid = np.ascontiguousarray(fr, np.float64), np.ascontiguousarray(norm, np.float32), \
+            np.ascontiguousarray(hid, _I32)
+        self.n_sub, self.n_cols = lo.size, int(n_cols)
+        # the values of lo, hi and col_of_frame are the matcher's own, built with the route
+        # (SubColumns, RouteAxis): their shapes are checked, here once
+        if (hi.shape != (self.n_sub,) or fr.shape != (self.n_sub,) or hid.shape != (self.n_sub,)
+                or norm.shape != (n,) or cof.shape != (n,) or n > self.n_cols or (u == 1 and self.n_sub > self.n_cols)):
+            raise ValueError("compiled costs: the route's arrays do not agree")
+        self.n = n
+        self.hid = hid
+        self._keep = (rows, norm, cof, lo, hi, fr, hid)  # the C side points into these
+        self._route = _CostsRoute(_ptr(rows), self.dim, n, _ptr(norm), _ptr(cof), self.n_cols, _ptr(lo), _ptr(hi),
+                                  _ptr(fr), int(u), _ptr(hid), float(c), float(scale), 2 * int(switch))
+        self._ref = ctypes.byref(self._route)
+
+    def __call__(self, frames: np.ndarray | None, w: np.ndarray, s: float, base: float, weight: float,
+                 real: np.ndarray | None) -> tuple[np.ndarray, ...]:
+        """The costs of the route frames ``frames`` (None: every frame) for the query's
+        ``w`` (scale ``s``, affine part ``base``), its evidence ``weight``, on the layout
+        ``real`` (None: every sub-column; then ``hid`` itself comes back)."""
+        if w.dtype != np.int16 or w.shape != (self.dim,) or not w.flags.c_contiguous:
+            raise ValueError("compiled costs: the query vector must be contiguous int16 of the codes' length")
+        idx = None if frames is None else np.ascontiguousarray(frames, np.int64)
+        count = self.n if idx is None else idx.size
+        if idx is not None and idx.size and (idx.min() < 0 or idx.max() >= self.n):
+            raise IndexError("compiled costs: a frame is outside the route")
+        lay = None if real is None else np.ascontiguousarray(real, np.int64)
+        if lay is not None and lay.size and lay.max() >= self.n_sub:
+            raise ValueError("compiled costs: the layout is outside the route's sub-columns")
+        size = self.n_sub if lay is None else lay.size
+        # one allocation for the four outputs (float64 first, so each part is aligned)
+        n_hid = 0 if lay is None else size
+        buf = np.empty(8 * self.n_cols + 4 * (count + size + n_hid), np.uint8)
+        at = _ptr(buf)
+        col_cost = buf[:8 * self.n_cols].view(np.float64)
+        o = 8 * self.n_cols
+        sim = buf[o:o + 4 * count].view(np.float32)
+        d = buf[o + 4 * count:o + 4 * (count + size)].view(_I32)
+        hid_out = None if lay is None else buf[o + 4 * (count + size):].view(_I32)
+        _LIB.intoer_matching_costs(self._ref, None if idx is None else _ptr(idx), count, _ptr(w), float(s),
+                                   float(base), float(weight), None if lay is None else _ptr(lay), size, at,
+                                   at + o, at + o + 4 * count, None if lay is None else at + o + 4 * (count + size))
+        return sim, col_cost, d, self.hid if hid_out is None else hid_out
 
 
 def dot_i8(rows: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -384,27 +424,38 @@ def margin_terms(m: np.ndarray, h: np.ndarray, column: int, reach: int, real: np
                                         None if real is None else _ptr(real), int(column), int(reach), _ptr(out))
     if recorded < 0:
         raise MemoryError("compiled margins: out of memory")
-    none = np.iinfo(np.int64).max
-    cm, ch, far, own = (np.inf if v == none else float(v) for v in out.tolist())
+    cm, ch, far, own = (np.inf if v == _NONE else float(v) for v in out.tolist())
     return cm, ch, far, own, bool(recorded)
 
 
-def standardize(x: np.ndarray, n0: float, n: int, prior_mean: np.ndarray, prior_var: np.ndarray,
-                n0_mean: np.ndarray, n0_var: np.ndarray, mean: np.ndarray, m2: np.ndarray,
-                eps: np.float32) -> np.ndarray:
+class Standardizer:
     """``RunningStandardizer``'s ``stats``, ``standardize`` (to unit length, as
-    ``similarity.l2_normalize`` sums it) and ``update``, in one pass in C: the frame
-    ``x`` (float32) standardized with the statistics of the ``n`` frames before it;
-    ``mean`` and ``m2`` (contiguous float64, the Welford state) take the frame in place."""
-    x = np.ascontiguousarray(x, np.float32)
-    d = x.size
-    arrays = (prior_mean, prior_var, n0_mean, n0_var, mean, m2)
-    if any(a.dtype != np.float64 or not a.flags.c_contiguous or a.shape != (d,) for a in arrays):
-        raise ValueError("compiled standardize: the statistics must be contiguous float64 of the frame's size")
-    zu, squares = np.empty(d, np.float32), np.empty(d, np.float32)
-    _LIB.intoer_standardize(d, _ptr(x), float(n0), int(n), *(_ptr(a) for a in arrays), float(eps), _ptr(zu),
-                            _ptr(squares))
-    return zu
+    ``similarity.l2_normalize`` sums it) and ``update``, in one pass in C. Its six
+    statistics (contiguous float64 of the frame's size; ``mean`` and ``m2``, the Welford
+    state, take each frame in place) are checked and handed to C once: every frame's
+    checks took a tenth of the pass's 45 us."""
+
+    def __init__(self, n0: float, prior_mean: np.ndarray, prior_var: np.ndarray, n0_mean: np.ndarray,
+                 n0_var: np.ndarray, mean: np.ndarray, m2: np.ndarray, eps: np.float32) -> None:
+        self.arrays = (prior_mean, prior_var, n0_mean, n0_var, mean, m2)
+        self.dim = prior_mean.size
+        if any(a.dtype != np.float64 or not a.flags.c_contiguous or a.shape != (self.dim,)
+               for a in self.arrays):
+            raise ValueError("compiled standardize: the statistics must be contiguous float64 of the frame's size")
+        self._n0, self._eps = float(n0), float(eps)
+        self._at = tuple(_ptr(a) for a in self.arrays)
+        self._squares = np.empty(self.dim, np.float32)  # the pass's scratch
+        self._sq = _ptr(self._squares)
+
+    def __call__(self, x: np.ndarray, n: int) -> np.ndarray:
+        """The float32 frame ``x`` standardized with the statistics of the ``n`` frames
+        before it, then learnt from."""
+        x = np.ascontiguousarray(x, np.float32)
+        if x.shape != (self.dim,):
+            raise ValueError("compiled standardize: the frame and the statistics do not agree")
+        zu = np.empty(self.dim, np.float32)
+        _LIB.intoer_standardize(self.dim, _ptr(x), self._n0, int(n), *self._at, self._eps, _ptr(zu), self._sq)
+        return zu
 
 
 def spans_layout(a: np.ndarray, b: np.ndarray, k: int) -> np.ndarray:

@@ -216,6 +216,10 @@ class OnlineFlowMatcher:
         self._sparse = (p.candidates == "auto" and self._sub.n_sub > SPARSE_ABOVE
                         and bool(np.all(self._hid == self._hid[0])))
         self._col_of_frame = np.flatnonzero(self.axis.real)  # graph column of each route frame
+        # the compiled costs' route side, handed over once (8-bit codes only)
+        self._costs = kernel.RouteCosts(self.route.rows, self.route.norm, self._col_of_frame, n, self._sub.lo,
+                                        self._sub.hi, self._sub.fr, self._sub.u, self._hid, self.c, p.scale,
+                                        self._sw) if kernel.available() and self.route.rows.dtype == np.uint8 else None
         self._t = 0
         self.reset()
 
@@ -374,13 +378,11 @@ class OnlineFlowMatcher:
         matched node dearer than "off route" beside it plus twice the switch cost can
         never be on a cheapest path, and costs out of reach (as does a blocker). A repeated
         view's evidence counts ``novelty_`` (``discount_evidence``). One compiled pass on
-        8-bit codes (``kernel.matching_costs``), the same bits."""
+        8-bit codes (``kernel.RouteCosts``), the same bits."""
         p = self.params
-        if kernel.available() and self.route.rows.dtype == np.uint8:
+        if self._costs is not None and kernel.available():
             wq, s, base = self.route.query_vector(z)
-            return kernel.matching_costs(self.route.rows, frames, wq, s, base, self.route.norm, self.c, novelty_,
-                                         self._col_of_frame, self.axis.frame_of.size, self._sub.lo, self._sub.hi,
-                                         self._sub.fr, self._sub.u, real, p.scale, self._hid, self._sw)
+            return self._costs(frames, wq, s, base, novelty_, real)
         sim = self.route.cos(z, frames)
         col_cost = np.full(self.axis.frame_of.size, self.c, np.float64)
         frame_cost = np.clip(1.0 - sim, 0.0, 2.0).astype(np.float32)

@@ -72,6 +72,7 @@ class RunningStandardizer:
         self.n = 0
         self._mean = np.zeros_like(self.prior_mean)
         self._m2 = np.zeros_like(self.prior_mean)
+        self._kernel: kernel.Standardizer | None = None  # the compiled pass, pointed at these once
 
     def stats(self) -> tuple[np.ndarray, np.ndarray]:
         """Current (mean, std): pooled prior pseudo-frames and real frames.
@@ -79,8 +80,8 @@ class RunningStandardizer:
         Pooling treats the prior as n0 frames with mean ``prior_mean`` and variance
         ``prior_var``; the pooled variance includes the between-group term, so a query
         whose mean has drifted away from the route's is not under-dispersed. Computed
-        in place, in the order of ``(n0 m0 + n m) / (n0 + n)`` and
-        ``n0 v0 + M2 + (m - m0)^2 n0 n / (n0 + n)``: one frame's statistics are 8192
+        in place, in the order of ``(n0 m0 + n m) (1 / (n0 + n))`` and
+        ``n0 v0 + M2 + (m - m0)^2 n0 n (1 / (n0 + n))``: one frame's statistics are 8192
         values of a dozen operations, about a tenth of a frame's matching on a short
         route.
         """
@@ -90,18 +91,18 @@ class RunningStandardizer:
         if n0 == 0:
             var = self._m2 / n
             return self._mean.astype(np.float32), np.sqrt(var).astype(np.float32)
-        tot = n0 + n
+        inv_tot = 1.0 / (n0 + n)  # one division, then products (divisions were a third of a frame's pass)
         mean = np.multiply(self._mean, n)
         np.add(self._n0_mean, mean, out=mean)
-        mean /= tot
+        mean *= inv_tot
         between = np.subtract(self._mean, self.prior_mean)
         np.square(between, out=between)
         between *= n0
         between *= n
-        between /= tot
+        between *= inv_tot
         m2 = np.add(self._n0_var, self._m2)
         m2 += between
-        m2 /= tot
+        m2 *= inv_tot
         np.sqrt(m2, out=m2)
         return mean.astype(np.float32), m2.astype(np.float32)
 
@@ -110,7 +111,7 @@ class RunningStandardizer:
         x = np.asarray(x, np.float64)
         self.n += 1
         d = x - self._mean
-        self._mean += d / self.n
+        self._mean += d * (1.0 / self.n)
         after = np.subtract(x, self._mean)
         after *= d
         self._m2 += after
@@ -118,11 +119,14 @@ class RunningStandardizer:
     def push(self, x: np.ndarray) -> np.ndarray:
         """Standardize ``x`` with past frames only (L2-normalized), then learn from it.
         With the compiled loops, the statistics, the standardization and the update are
-        one pass over the frame (``kernel.standardize``, the same bits): in numpy they are
+        one pass over the frame (``kernel.Standardizer``, the same bits): in numpy they are
         two dozen passes over 8192 values, 0.1-0.2 ms of a frame."""
         if kernel.available() and isinstance(x, np.ndarray) and x.dtype == np.float32 and x.ndim == 1:
-            z = kernel.standardize(x, self.n0, self.n, self.prior_mean, self.prior_var, self._n0_mean,
-                                   self._n0_var, self._mean, self._m2, _EPS32)
+            k = self._kernel
+            if k is None or k.arrays[4] is not self._mean or k.arrays[5] is not self._m2:
+                k = self._kernel = kernel.Standardizer(self.n0, self.prior_mean, self.prior_var, self._n0_mean,
+                                                       self._n0_var, self._mean, self._m2, _EPS32)
+            z = k(x, self.n)
             self.n += 1
             return z
         mean, std = self.stats()

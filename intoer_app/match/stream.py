@@ -246,7 +246,8 @@ def advance(st: StreamState, d: np.ndarray, c: np.ndarray, sc: np.ndarray, switc
     one row of costs and a block's temporaries instead of two rows and a dozen. The
     compiled step (``match/kernel.py``, where the install built it) does the same
     arithmetic over the whole row in place, with the same answers."""
-    d, c, entry, sc, pace_cost = (np.asarray(x, COST) for x in (d, c, entry, sc, pace_cost))
+    d, c, entry, sc, pace_cost = (np.asarray(d, COST), np.asarray(c, COST), np.asarray(entry, COST),
+                                  np.asarray(sc, COST), np.asarray(pace_cost, COST))
     n_p, n = st.m.shape
     k = sc.shape[1]
     came_from = st.best()
