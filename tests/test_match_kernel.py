@@ -243,7 +243,8 @@ def test_compiled_layout_is_numpys(monkeypatch):
 @needs_kernel
 def test_compiled_16_bit_query_is_numpys(monkeypatch):
     """``route_vectors.quantize16`` through C against numpy: the same int16 values and
-    scale, with a per-value float32 scale or without, ties to even, all zeros, empty."""
+    scale, with a per-value float32 scale or without, ties to even, all zeros, empty, the
+    largest value past the last whole block of 16 or in any lane of one."""
     from intoer_app.match.route_vectors import quantize16
 
     rng = np.random.default_rng(11)
@@ -253,6 +254,10 @@ def test_compiled_16_bit_query_is_numpys(monkeypatch):
         d = int(rng.integers(1, 9000))
         x = (rng.normal(0, 1, d) * 10 ** rng.uniform(-6, 3)).astype(np.float32)
         cases.append((x, rng.uniform(0, 5, d).astype(np.float32) if t % 2 else None))
+    for d, at in ((8193, 8192), (8192, 17), (40, 33), (15, 14)):  # the largest value in the tail, in a lane
+        x = rng.normal(0, 1, d).astype(np.float32)
+        x[at] = -50.0
+        cases += [(x, None), (x, np.full(d, 0.5, np.float32))]
     for x, scale in cases:
         got = quantize16(x, scale)
         with monkeypatch.context() as numpy_only:
@@ -457,8 +462,12 @@ def test_compiled_held_layout_is_the_layout_of_all_its_spans():
         got = kernel.held_layout(held, k, starts, ends, k, n)
         want = spans_layout(np.concatenate([starts, held]), np.concatenate([ends, held + k]), k, n)
         np.testing.assert_array_equal(got, want, err_msg=f"trial {trial}")
-    with pytest.raises(ValueError, match="not sorted"):
-        kernel.held_layout(np.array([5, 3]), 2, np.zeros(0, np.int64), np.zeros(0, np.int64), 2, 10)
+    none = np.zeros(0, np.int64)
+    for bad in ([5, 3], [-1, 4], [4, 10], [2, 7, 6]):  # out of order, or outside the route's 10 columns
+        with pytest.raises(ValueError, match="not sorted inside the route"):
+            kernel.held_layout(np.array(bad), 2, none, none, 2, 10)
+        with pytest.raises(ValueError, match="not sorted inside the route"):  # with spans of its own
+            kernel.held_layout(np.array(bad), 2, np.array([0, 8]), np.array([1, 9]), 2, 10)
 
 
 def test_pointer_is_numpys_address():

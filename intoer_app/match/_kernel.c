@@ -566,7 +566,10 @@ static inline int64_t piece_of(const int64_t *starts, int64_t S, int64_t from, i
     return from;
 }
 
-/* equal neighbouring pieces joined (HiddenRow._merged), in place; returns the count */
+/* equal neighbouring pieces joined (HiddenRow._merged), in place; returns the count.
+ * The rows of v are then moved together (row p from p * stride to p * count), so the
+ * caller takes the first P x count values as the new row without a copy (copying both
+ * outputs was 0.15 ms a frame at 100k route frames). */
 static int64_t join_equal(int P, int64_t X, int64_t *x, int32_t *v, int64_t stride)
 {
     int64_t out = X > 0 ? 1 : 0;
@@ -581,13 +584,16 @@ static int64_t join_equal(int P, int64_t X, int64_t *x, int32_t *v, int64_t stri
             v[p * stride + out] = v[p * stride + i];
         out++;
     }
+    /* row p lands before row p + 1 starts ((p + 1) * out <= (p + 1) * stride) */
+    for (int p = 1; p < P; p++)
+        memmove(v + (int64_t)p * out, v + (int64_t)p * stride, sizeof(int32_t) * (size_t)out);
     return out;
 }
 
 /* HiddenRow.step: every column takes the cheapest of the k columns at or behind it, plus
  * add[p], then each pace may take another's cost plus sw[from * P + to] (0: none), then
- * the cap (has_cap). Out: up to 2 S - 1 pieces in xo / vo (stride ostride); returns how
- * many, -1 on a bad argument, -2 out of memory. */
+ * the cap (has_cap). Out: up to 2 S - 1 pieces in xo / vo (room: stride ostride), returns
+ * how many (vo's rows then of that length, join_equal), -1 on a bad argument, -2 out of memory. */
 CLONES int64_t intoer_hidden_step(int P, int64_t S, const int64_t *starts, const int32_t *values,
                            int64_t n, int64_t k, const int32_t *add, int has_cap, int32_t cap,
                            const int32_t *sw, int64_t *xo, int32_t *vo, int64_t ostride)
@@ -718,7 +724,8 @@ int64_t intoer_hidden_lowered(int P, int64_t S, const int64_t *starts, const int
 }
 
 /* HiddenRow.fold, second half: the row with the L lowered columns' values where they are
- * cheaper. Out: up to S + 2 L pieces (ostride); returns how many, -1 on a bad argument. */
+ * cheaper. Out: up to S + 2 L pieces (room: stride ostride); returns how many (vo's rows
+ * then of that length, join_equal), -1 on a bad argument. */
 int64_t intoer_hidden_fold(int P, int64_t S, const int64_t *starts, const int32_t *values,
                            int64_t n, int64_t C, const int64_t *cols, const int32_t *vals,
                            int64_t L, const int64_t *lowered, int64_t *xo, int32_t *vo,
@@ -1123,6 +1130,10 @@ int64_t intoer_held_layout(int64_t H, const int64_t *held, int64_t width, int64_
     while (i < H || x < X) {
         int bad;
         if (x >= X || (i < H && held[i] <= extra[2 * x])) {
+            if (held[i] < 0 || held[i] >= n || (i > 0 && held[i] < held[i - 1])) {
+                free(extra);
+                return -3; /* the held columns are not sorted inside the route */
+            }
             const int64_t a = held[i++], b = a + width < n ? a + width : n;
             bad = b > a ? runs_add(&r, a, b) : 0;
         } else {

@@ -284,8 +284,9 @@ def top_i8(rows: np.ndarray, w: np.ndarray, k: int) -> np.ndarray:
 
 
 def _pieces(x: np.ndarray, v: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
-    """The first ``count`` pieces of a C function's output, as arrays of their own."""
-    return x[:count].copy(), v[:, :count].copy()
+    """The first ``count`` pieces of a C function's output: the C side moved the rows of
+    ``v`` together (``join_equal``), so both are views of the start of their buffers."""
+    return x[:count], v.reshape(-1)[:v.shape[0] * count].reshape(v.shape[0], count)
 
 
 def hidden_step(starts: np.ndarray, values: np.ndarray, n: int, k: int, add: np.ndarray,
@@ -294,7 +295,8 @@ def hidden_step(starts: np.ndarray, values: np.ndarray, n: int, k: int, add: np.
     starts = np.ascontiguousarray(starts, np.int64)
     values = np.ascontiguousarray(values, _I32)
     n_p, s = values.shape
-    add = np.ascontiguousarray(np.broadcast_to(np.asarray(add, _I32), (n_p,)))
+    add = np.asarray(add, _I32)
+    add = np.ascontiguousarray(add) if add.shape == (n_p,) else np.full(n_p, add, _I32)  # no broadcast_to: 5 us
     sw = None if switch is None else np.ascontiguousarray(switch, _I32)
     if starts.shape != (s,) or (sw is not None and sw.shape != (n_p, n_p)):
         raise ValueError("compiled off-route step: the row's shapes do not agree")
@@ -356,8 +358,9 @@ def hidden_offer(starts: np.ndarray, values: np.ndarray, cols: np.ndarray, h: np
 def gather(real: np.ndarray, starts: np.ndarray, values: np.ndarray, have: np.ndarray, pm: np.ndarray,
            ph: np.ndarray, cap: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``online.OnlineFlowMatcher._gather`` in C: (m, h, held) on the layout ``real``."""
-    real, starts, have = (np.ascontiguousarray(x, np.int64) for x in (real, starts, have))
-    values, pm, ph = (np.ascontiguousarray(x, _I32) for x in (values, pm, ph))
+    real, starts, have = (np.ascontiguousarray(real, np.int64), np.ascontiguousarray(starts, np.int64),
+                          np.ascontiguousarray(have, np.int64))
+    values, pm, ph = np.ascontiguousarray(values, _I32), np.ascontiguousarray(pm, _I32), np.ascontiguousarray(ph, _I32)
     n_p, s = values.shape
     if starts.shape != (s,) or pm.shape != (n_p, have.size) or ph.shape != pm.shape:
         raise ValueError("compiled gather: the rows' shapes do not agree")
@@ -479,14 +482,14 @@ def held_layout(held: np.ndarray, width: int, starts: np.ndarray, ends: np.ndarr
     held, a, b = (np.ascontiguousarray(x, np.int64) for x in (held, starts, ends))
     if a.shape != b.shape or a.ndim != 1 or held.ndim != 1:
         raise ValueError("compiled layout: the spans' starts and ends do not agree")
-    if held.size and (held[0] < 0 or held[-1] >= n or np.any(held[1:] < held[:-1])):
-        raise ValueError("compiled layout: the held columns are not sorted inside the route")
     cap = held.size * int(width) + int(np.maximum(b - a, 0).sum()) + int(k) * (held.size + a.size) + 1
     out = np.empty(cap, np.int64)
     total = _LIB.intoer_held_layout(held.size, _ptr(held), int(width), a.size, _ptr(a), _ptr(b), int(k), int(n),
                                     _ptr(out), cap)
     if total == -2:
         raise MemoryError("compiled layout: out of memory")
+    if total == -3:  # checked as C reads them: a numpy pass was a third of this call
+        raise ValueError("compiled layout: the held columns are not sorted inside the route")
     if total < 0:
         raise ValueError("compiled layout: the spans do not fit their bound")
     return out[:total]
