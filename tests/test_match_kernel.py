@@ -476,7 +476,8 @@ def test_pointer_is_numpys_address():
     views, as the compiled passes are handed them."""
     a = np.arange(40, dtype=np.int32)
     cases = [a, a[7:], a.reshape(4, 10)[1:, 2:], np.frombuffer(a.tobytes(), np.int32), np.zeros(0, np.int64),
-             np.broadcast_to(a, (3, 40)), a.astype(np.uint8)[5:]]
+             np.broadcast_to(a, (3, 40)), a.astype(np.uint8)[5:], a > 20, a.astype(np.float64)[::-1],
+             np.zeros((2, 3), np.float32, order="F")]
     for x in cases:
         assert kernel._ptr(x) == x.ctypes.data
 

@@ -1154,8 +1154,9 @@ int64_t intoer_held_layout(int64_t H, const int64_t *held, int64_t width, int64_
  * doubles: q = rint(v * s) with s = 32767 / max |v| (1 when that is 0 or not finite), as
  * numpy's float64 arithmetic has it (rint: to nearest, ties to even). Returns s. */
 /* the largest |v| (exact in float: a float's double is the same number) in 16 lanes, so
- * the loop is vectorized (a running maximum of one variable is not: 15 -> 4 us for 8192
- * values); bad when one is not finite. The maximum does not depend on the order. */
+ * the loop is vectorized (a running maximum of one variable is not: the whole call 15 -> 9
+ * us for 8192 values with a scale, 5 without); bad when one is not finite. The maximum
+ * does not depend on the order. */
 INLINE float abs_max(int64_t D, const float *restrict x, const float *restrict scale, int *bad)
 {
     float lane[16] = {0.0f};

@@ -103,7 +103,7 @@ _NONE = np.iinfo(np.int64).max  # margin_terms: no such node
 def _ptr(a: np.ndarray) -> int:
     """The address of ``a``'s first value. Through the buffer protocol where ``a`` is
     writable and not empty (0.2 us; ``a.ctypes.data`` builds an object: 0.9 us, and a
-    frame passes about 30 arrays to C)."""
+    frame passes 25-85 arrays to C)."""
     try:
         return _address(_char_at(a))
     except (TypeError, ValueError):  # read-only or empty
