@@ -1109,7 +1109,8 @@ static int by_start(const void *x, const void *y)
 /* spans_layout of the held columns' spans [held[i], held[i] + width) (sorted, inside
  * 0 .. n - 1) and E more spans [ea[i], eb[i]) in any order, clipped to 0 .. n: the
  * step's layout (online.OnlineFlowMatcher._candidates) without sorting the held ones.
- * Returns the length, -1 when out (cap values) is too small, -2 out of memory. */
+ * Returns the length, -1 when out (cap values) is too small, -2 out of memory, -3 when
+ * the held columns are not sorted inside 0 .. n - 1. */
 int64_t intoer_held_layout(int64_t H, const int64_t *held, int64_t width, int64_t E, const int64_t *ea,
                            const int64_t *eb, int64_t k, int64_t n, int64_t *out, int64_t cap)
 {
@@ -1183,6 +1184,7 @@ INLINE float abs_max(int64_t D, const float *restrict x, const float *restrict s
 CLONES double intoer_quantize16(int64_t D, const float *x, const float *scale, int16_t *q)
 {
     int bad;
+    /* two calls, so that each inlined copy knows whether there is a scale */
     const double top = scale ? (double)abs_max(D, x, scale, &bad) : (double)abs_max(D, x, 0, &bad);
     const int finite = !bad;
     const double s = finite && top > 0.0 ? 32767.0 / top : 1.0;
