@@ -100,10 +100,10 @@ def load_data(datasets: Path, embedder, work: Path, n_embed_images: int = 30) ->
     return BenchData(images, embed_src, *loop, route, query, src, gp_q)
 
 
-def pushes_for(n: int) -> int:
-    """Timed pushes per route length: enough for a p95 where a push is cheap, capped where
-    the present matcher takes seconds a push (100k: ~2.7 s)."""
-    return 200 if n <= 2_000 else 60 if n <= 20_000 else 20
+# Timed pushes per route length: 20 s of a walk at 10 frames/s, the same at every length.
+# Until 2026-12-15 the long routes timed 20 (60 at 10k), a cap set when a push took 2.7 s
+# at 100k: 2 s of a walk, too short a sample for its p50 (docs/performance.md).
+PUSHES = 200
 
 
 def _put_length(res: dict, label: str, m: dict) -> None:
@@ -179,7 +179,7 @@ def run_bench(data: BenchData, work: Path, *, lengths: dict[str, int], pushes: i
             continue
         build_s = time.perf_counter() - t0
         say(f"match {label}: pushes")
-        m = B.measure_route_subprocess(path, data.query_codes, pushes or pushes_for(n), window,
+        m = B.measure_route_subprocess(path, data.query_codes, pushes or PUSHES, window,
                                        max_seconds, model_dir)
         m.setdefault("frames", n)
         m["route_build_s"] = build_s
@@ -235,7 +235,7 @@ def register(subparsers) -> None:
     p.add_argument("--json", type=Path, default=None, metavar="OUT", help="write every number as flat JSON")
     p.add_argument("--full", action="store_true", help="add the 36k and 100k routes (long, several GB)")
     p.add_argument("--pushes", type=int, default=None,
-                   help="timed pushes per route length (default 200 at 1k, 60 at 10k, 20 from 36k)")
+                   help=f"timed pushes per route length (default {PUSHES})")
     p.add_argument("--max-seconds", type=float, default=300.0,
                    help="time limit per route length; past it the length is reported as null (default 300)")
     p.add_argument("--datasets", type=Path, default=None,
