@@ -299,6 +299,7 @@ def score(r: WalkResult, s: PolicySettings) -> dict:
     claimed_off = int(((r.pred >= 0) & due).sum())
     placed_off = sum(1 for h in r.heard if not on[min(h.q, len(on) - 1)] and h.kind in PLACE_KINDS)
     pred_ok = (r.pred >= 0) & on & (r.pred >= lo) & (r.pred <= hi)
+    wrong_by = _frames_from_truth(r, (r.pred >= 0) & on & ~pred_ok)
     rej = r.pred < 0
     sure = (r.pred >= 0) & (r.conf >= s.position_confidence)
     prec_at = {}
@@ -327,7 +328,19 @@ def score(r: WalkResult, s: PolicySettings) -> dict:
         "claimed_off_after_due": claimed_off,
         "placed_while_off": placed_off,
         "wrong": [(h.q, h.kind, h.text, h.why) for h in r.heard if h.verdict == "wrong"],
+        "wrong_by": wrong_by,
     }
+
+
+def _frames_from_truth(r: WalkResult, sel: np.ndarray) -> list[float]:
+    """How far each selected answer lies from the truth, in frames of the route's own
+    traverse (about a second of walking each at the recording's pace; a route that keeps
+    every 2nd frame has two per route frame): from the answered route frame to the middle
+    of the true range, which holds the dataset's tolerance on both sides."""
+    rf = np.asarray(r.walk.route_frames, np.float64)
+    q = np.flatnonzero(sel)
+    centre = (rf[r.gt_lo[q]] + rf[r.gt_hi[q]]) / 2.0
+    return [float(x) for x in np.abs(rf[r.pred[q]] - centre)]
 
 
 def _next(qs: list[int], q: int) -> int | None:
@@ -595,13 +608,18 @@ def matcher_id() -> str:
 
 def matcher_table(results: list[WalkResult]) -> str:
     out = ["| walk | longest run of rejections while truly on route | truly-off frames matched with "
-           "confidence >= position_confidence | precision of matches with confidence >= 0.5 / 0.7 / 0.9 |",
-           "|---|---|---|---|"]
+           "confidence >= position_confidence | precision of matches with confidence >= 0.5 / 0.7 / 0.9 "
+           "| wrong positions on the route: frames from the truth, median / most (how many 6 or more) |",
+           "|---|---|---|---|---|"]
     for r in results:
         s = r.scores
         pa = s["matcher_precision_at"]
+        off = np.asarray(s["wrong_by"])
+        far = (f"{np.median(off):g} / {off.max():g} ({int((off >= 6).sum())} of {off.size})"
+               if off.size else "–")
         out.append(f"| {r.walk.name} | {s['matcher_reject_run_on']} | {s['matcher_matched_off'][0]} of "
-                   f"{s['matcher_matched_off'][1]} | " + " / ".join(_pct(pa[k]) for k in (0.5, 0.7, 0.9)) + " |")
+                   f"{s['matcher_matched_off'][1]} | " + " / ".join(_pct(pa[k]) for k in (0.5, 0.7, 0.9))
+                   + f" | {far} |")
     return "\n".join(out)
 
 

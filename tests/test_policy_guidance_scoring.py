@@ -119,3 +119,18 @@ def test_positions_and_place_cues_while_truly_off_are_counted_after_off_route_wa
     r.scores = gw.score(r, PolicySettings())
     assert r.scores["claimed_off_after_due"] == 5
     assert gw.meets(r) and "5 claimed off" in "; ".join(gw.meets(r))
+
+
+def test_wrong_positions_are_measured_in_frames_of_the_route_traverse():
+    """Two answers outside the true range: 6 and 3 route frames from its middle; on a
+    route that keeps every 2nd frame of its traverse, twice as many traverse frames.
+    Right answers and off-route frames are not counted."""
+    r = walk_result([])
+    r.pred = r.pred.copy()
+    r.pred[10], r.pred[20], r.pred[21] = 16, 23, 22  # 22 lies within 21 +- 2: right
+    assert gw.score(r, PolicySettings())["wrong_by"] == [6.0, 3.0]
+    r.walk = WalkSpec("synthetic", "synthetic", "pace_0.5", Path("r"), Path("q"),
+                      tuple(range(0, 2 * N_ROUTE, 2)), tuple(range(60)), r.walk.gt)
+    r.scores = gw.score(r, PolicySettings())
+    assert r.scores["wrong_by"] == [12.0, 6.0]
+    assert gw.matcher_table([r]).endswith("| 9 / 12 (2 of 2) |")
