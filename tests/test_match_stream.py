@@ -189,6 +189,11 @@ def test_honest_protocols_hold_no_time_hole():
     for w in walks:
         assert np.allclose(np.diff(w.route_times), 1.0 / w.fps)
         assert len(w.gt) == len(w.walk_frames)
+    # the walks that leave, skip, join or enter the route do it at two places on each dataset
+    for protocol in ("detour", "shortcut", "join_mid", "start_before"):
+        for dataset in {w.dataset for w in walks}:
+            at = {(w.route_frames, w.walk_frames) for w in walks if w.protocol == protocol and w.dataset == dataset}
+            assert len(at) == 2, (protocol, dataset)
     detour = next(w for w in walks if w.protocol == "detour")
     assert (detour.gt.lo < 0).sum() > 10  # the walk really leaves the route
     # board rate: the 2x walk's frames, on a clock that says the walker keeps the pace

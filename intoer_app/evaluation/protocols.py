@@ -224,7 +224,8 @@ def walks_for(t: Traverse) -> list[WalkSpec]:
         shortcut(t, (0.6, 0.75), "_b"),
         join_mid(t, 0.3, "_a"),
         join_mid(t, 0.6, "_b"),
-        start_before(t, 0.33, ""),
+        start_before(t, 0.33, "_a"),
+        start_before(t, 0.6, "_b"),
     ]
 
 
