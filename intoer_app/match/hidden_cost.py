@@ -8,9 +8,9 @@ Rule: after per-traverse standardization, two unrelated frames have cos ~ 0, i.e
 ``d = 1 - cos`` ~ 1, and their cosines scatter around 0 with a spread that depends on
 the route (how many independent directions its descriptors really use: a corridor
 or a train line look alike everywhere and scatter wider than a campus walk). The route
-shows that spread itself: the cosines between its own frames more than ``gap`` frames
-apart (different places). A match must be at least ``kappa`` such spreads more similar
-than unrelated frames:
+shows that spread itself: the cosines between its own frames more than ``FAR_GAP_S``
+seconds apart (different places; ``far_gap``). A match must be at least ``kappa`` such
+spreads more similar than unrelated frames:
 
     c = 1 - kappa * spread(cos of far-apart route frames),   spread = 1.4826 * MAD
 
@@ -23,19 +23,38 @@ from __future__ import annotations
 
 import numpy as np
 
+from intoer_app.match.route_axis import usual_spacing
+
 KAPPA = 1.0
 C_FLOOR, C_CEIL = 0.85, 0.99  # the first design's bounds (FlowParams.c_floor / c_ceil)
 C_SHORT = 0.95  # a route too short to measure: the Gardens Point value, a middle choice
+# Frames this far apart in time show different places: 10 s of walking, the 10 frames the
+# rule was set with at the public datasets' 1 frame/s. Counted in frames, the gap would
+# make a route recorded at 10 frames/s (the live camera's rate) count views 1 s apart as
+# unrelated, which widens the spread and lowers c: on Gardens Point's day_left (1 frame/s),
+# counting views 1-10 s apart as unrelated too gives c 0.959 instead of 0.962 on the
+# whole route and 0.940 instead of 0.952 on its last 80 frames.
+FAR_GAP_S = 10.0
+FAR_GAP_FRAMES = 10  # the same, for a route without a clock
 
 
-def far_cosine_spread(route_z: np.ndarray, gap: int = 10, max_rows: int = 400) -> float | None:
+def far_gap(route_times=None) -> int:
+    """Frames more than this apart count as different places: ``FAR_GAP_S`` at the
+    route's own frame spacing (``FAR_GAP_FRAMES`` without timestamps)."""
+    spacing = usual_spacing(route_times)
+    if spacing is None:
+        return FAR_GAP_FRAMES
+    return max(1, int(round(FAR_GAP_S / spacing)))
+
+
+def far_cosine_spread(route_z: np.ndarray, gap: int = FAR_GAP_FRAMES, max_rows: int = 400) -> float | None:
     """Robust spread of cosines between route frames more than ``gap`` frames apart
     (up to ``max_rows`` evenly spaced rows); None when the route is too short."""
     n = route_z.shape[0]
     return _far_spread(lambda f: route_z[f], n, gap, max_rows, n)
 
 
-def far_cosine_spread_vectors(rv, gap: int = 10, max_rows: int = 400, max_cols: int = 2000) -> float | None:
+def far_cosine_spread_vectors(rv, gap: int = FAR_GAP_FRAMES, max_rows: int = 400, max_cols: int = 2000) -> float | None:
     """``far_cosine_spread`` for a route held as ``RouteVectors``: the same rows against
     every column up to ``max_cols`` route frames (evenly spaced beyond), so a long route
     costs a bounded start-up (the same value as the float version up to 2000 frames)."""
@@ -66,7 +85,7 @@ def hidden_cost_from_spread(spread: float | None, kappa: float = KAPPA, floor: f
     return float(np.clip(1.0 - kappa * spread, floor, ceil))
 
 
-def auto_hidden_cost(route_z: np.ndarray, kappa: float = KAPPA, gap: int = 10, floor: float = C_FLOOR,
+def auto_hidden_cost(route_z: np.ndarray, kappa: float = KAPPA, gap: int = FAR_GAP_FRAMES, floor: float = C_FLOOR,
                      ceil: float = C_CEIL, short: float = C_SHORT) -> float:
     """The hidden cost for this route (see the module doc)."""
     return hidden_cost_from_spread(far_cosine_spread(route_z, gap), kappa, floor, ceil, short)

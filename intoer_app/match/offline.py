@@ -13,7 +13,7 @@ import numpy as np
 
 from intoer_app.match.base import check_query, check_route
 from intoer_app.match.flow import DPResult, FlowPath, solve_dp_paces, solve_ortools
-from intoer_app.match.hidden_cost import far_cosine_spread
+from intoer_app.match.hidden_cost import far_cosine_spread, far_gap
 from intoer_app.match.online import confidence_from_margins
 from intoer_app.match.params import FlowParams
 from intoer_app.match.result import MatchResult
@@ -27,10 +27,10 @@ from intoer_app.match.similarity import (
 )
 
 
-def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray) -> float:
+def resolve_hidden_cost(params: FlowParams, route_z: np.ndarray, route_times: np.ndarray | None = None) -> float:
     """The fixed ``c`` if given, else the route-derived one (``FlowParams.hidden_cost``;
-    the route's spread measured only when it is needed)."""
-    return params.hidden_cost(far_cosine_spread(route_z) if params.c == "auto" else None)
+    the route's spread measured only when it is needed, over frames ``far_gap`` apart)."""
+    return params.hidden_cost(far_cosine_spread(route_z, far_gap(route_times)) if params.c == "auto" else None)
 
 
 def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
@@ -40,7 +40,7 @@ def prepare_flow_route(route_desc: np.ndarray, route_mean: np.ndarray, route_std
     time axis (``params.fill_gaps``) and the graph's per-column hidden costs."""
     r = check_route(route_desc, route_mean, route_std)
     route_z = standardize(r, route_mean, route_std)
-    c = resolve_hidden_cost(params, route_z)
+    c = resolve_hidden_cost(params, route_z, route_times)
     axis = RouteAxis(len(route_z), route_times if params.fill_gaps else None, params.gap_factor,
                      params.max_fill_s)
     return route_z, c, axis, axis.hidden_costs(c)

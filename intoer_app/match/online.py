@@ -44,6 +44,7 @@ import numpy as np
 
 from intoer_app.match import kernel
 from intoer_app.match.base import check_query, check_route_rows
+from intoer_app.match.hidden_cost import far_gap
 from intoer_app.match.hidden_row import HiddenRow, sorted_union
 from intoer_app.match.route_vectors import CodeMap, RouteIndex, RouteVectors
 from intoer_app.match.params import FlowParams
@@ -191,7 +192,7 @@ class OnlineFlowMatcher:
                  code_map: CodeMap | None = None, prepared: RouteIndex | None = None):
         self.params = p = params or FlowParams()
         rows = check_route_rows(route_desc, route_mean, route_std)
-        self.route = RouteVectors(rows, route_mean, route_std, code_map, prepared)
+        self.route = RouteVectors(rows, route_mean, route_std, code_map, prepared, far_gap(route_times))
         self.c = p.hidden_cost(self.route.spread)
         self.axis = RouteAxis(len(self.route), route_times if p.fill_gaps else None, p.gap_factor,
                               p.max_fill_s)

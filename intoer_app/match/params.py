@@ -160,8 +160,9 @@ class FlowParams:
         kept within (0.85 and 0.99: the first design's, not tuned; no route of the
         datasets reaches either: Gardens Point 0.96, the corridor 0.92, Nordland 0.93).
     ``c_short``: with ``c = "auto"``, the ``c`` of a route too short to measure the
-        spread on (22 frames or fewer): 0.95, the Gardens Point value, a middle choice
-        (the first design's).
+        spread on (about 20 s of recording or less, 22 frames at 1 frame/s: far-frame
+        pairs are more than ``hidden_cost.FAR_GAP_S`` = 10 s apart): 0.95, the Gardens
+        Point value, a middle choice (the first design's).
     ``gap_factor``, ``max_fill_s``: with ``fill_gaps``, a recording step this many times
         the usual spacing has frames missing in it, filled with at most this much
         walking (``route_axis.py``; 1.5 and 60 s, from the first design).

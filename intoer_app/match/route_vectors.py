@@ -31,7 +31,7 @@ from functools import cached_property
 import numpy as np
 
 from intoer_app.match import kernel
-from intoer_app.match.hidden_cost import far_cosine_spread_vectors
+from intoer_app.match.hidden_cost import FAR_GAP_FRAMES, far_cosine_spread_vectors
 from intoer_app.match.similarity import _EPS
 
 _Q16 = 32767.0
@@ -99,7 +99,8 @@ class RouteVectors:
     (``code_map`` None: lo 0, step 1)."""
 
     def __init__(self, rows: np.ndarray, mean: np.ndarray, std: np.ndarray,
-                 code_map: CodeMap | None = None, prepared: RouteIndex | None = None) -> None:
+                 code_map: CodeMap | None = None, prepared: RouteIndex | None = None,
+                 far_gap: int = FAR_GAP_FRAMES) -> None:
         self.rows = rows if rows.dtype == np.uint8 else np.asarray(rows, np.float32)
         d = self.rows.shape[1]
         lo = np.zeros(d, np.float32) if code_map is None else np.asarray(code_map.lo, np.float32)
@@ -122,7 +123,7 @@ class RouteVectors:
         # through the 8-bit form and back, as the route file will hold it, so that a
         # matcher on this object and one on the file it is stored in answer alike
         self._set_index(dequantize8(*quantize8(axes)), dequantize8(*quantize8(index)))
-        self.spread = far_cosine_spread_vectors(self)
+        self.spread = far_cosine_spread_vectors(self, far_gap)
 
     def _set_index(self, axes: np.ndarray, index: np.ndarray) -> None:
         """Keep the principal axes (transposed) and the index in 8 bits a value: a

@@ -204,6 +204,7 @@ def finish_route(path: Path, decode, expected_manifest_sha256: str | None = None
     and mark the route complete. Streams: nothing of the size of the route is held as
     floats. ``expected_manifest_sha256``: the model of ``decode``; a route recorded with
     another model is refused (its statistics would be computed with the wrong decoding)."""
+    from intoer_app.match.hidden_cost import far_gap
     from intoer_app.match.route_vectors import CodeMap, RouteVectors
 
     with _connect(path) as db:
@@ -214,7 +215,8 @@ def finish_route(path: Path, decode, expected_manifest_sha256: str | None = None
         if len(codes) < 2:
             raise RouteFileError(f"{path}: route has {len(codes)} frames; at least 2 are needed")
         mean, std = _two_pass_stats(len(codes), lambda a, b: np.asarray(decode(codes[a:b]), np.float64))
-        index = RouteVectors(codes, mean, std, CodeMap.of(decode, dim)).prepared()
+        times = np.array([t for (t,) in db.execute("SELECT timestamp FROM frames ORDER BY idx")], np.float64)
+        index = RouteVectors(codes, mean, std, CodeMap.of(decode, dim), far_gap=far_gap(times)).prepared()
         db.executemany("INSERT OR REPLACE INTO stats VALUES (?, ?)",
                        [("mean", mean.tobytes()), ("std", std.tobytes()), *index.blobs().items()])
         db.execute("INSERT OR REPLACE INTO meta VALUES ('complete', '1')")
