@@ -613,37 +613,68 @@ CLONES int64_t intoer_hidden_step(int P, int64_t S, const int64_t *starts, const
         if (X == 0 || xo[X - 1] != next)
             xo[X++] = next;
     }
-    /* each breakpoint's window of pieces, per pace: the minimum plus add. The windows'
-     * first and last pieces only move on, so each pace's minima come from a queue of
-     * the window's pieces in increasing cost (each piece enters and leaves it once),
-     * not from a scan of every window (8 pieces each on a 10k-frame route). */
+    /* each breakpoint's window of pieces, per pace: the minimum plus add, from a table of
+     * minima over 1, 2, 4, ... pieces built for the widest window (two looks a window and
+     * no branch on the values, as HiddenRow.step's numpy does; a queue of the window's
+     * pieces in increasing cost took 0.83 of a 1.6 ms call at 100k route frames, the
+     * table 0.52) */
     int32_t *w = malloc(sizeof(int32_t) * (size_t)P * (size_t)(X > 0 ? X : 1));
-    int64_t *span = malloc(sizeof(int64_t) * (size_t)(2 * X + S));
+    int64_t *span = malloc(sizeof(int64_t) * (size_t)(2 * (X > 0 ? X : 1)));
     if (!w || !span) {
         free(w);
         free(span);
         return -2;
     }
-    int64_t *queue = span + 2 * X, lo = 0, hi = 0;
+    int64_t lo = 0, hi = 0, widest = 1;
     for (int64_t i = 0; i < X; i++) {
         const int64_t from = xo[i] - (k - 1) > 0 ? xo[i] - (k - 1) : 0;
         span[2 * i] = lo = piece_of(starts, S, lo, from);
         span[2 * i + 1] = hi = piece_of(starts, S, hi, xo[i]);
+        widest = hi - lo + 1 > widest ? hi - lo + 1 : widest;
+    }
+    int levels = 1;
+    while (((int64_t)1 << levels) <= widest)
+        levels++;
+    if ((int64_t)levels * S > (int64_t)UINT32_MAX) {
+        free(w);
+        free(span);
+        return -1;
+    }
+    int32_t *table = malloc(sizeof(int32_t) * (size_t)levels * (size_t)S);
+    uint32_t *look = malloc(sizeof(uint32_t) * 2 * (size_t)(X > 0 ? X : 1)); /* two entries a window */
+    if (!table || !look) {
+        free(table);
+        free(look);
+        free(w);
+        free(span);
+        return -2;
+    }
+    for (int64_t i = 0; i < X; i++) {
+        const int64_t a0 = span[2 * i], b0 = span[2 * i + 1];
+        const int L = 63 - __builtin_clzll((unsigned long long)(b0 - a0 + 1));
+        look[2 * i] = (uint32_t)(L * S + a0);
+        look[2 * i + 1] = (uint32_t)(L * S + b0 - ((int64_t)1 << L) + 1);
     }
     for (int p = 0; p < P; p++) {
-        const int32_t *row = values + (int64_t)p * S;
-        int64_t head = 0, tail = 0, next = 0;
+        memcpy(table, values + (int64_t)p * S, sizeof(int32_t) * (size_t)S);
+        for (int L = 1; L < levels; L++) {
+            const int64_t h = (int64_t)1 << (L - 1);
+            const int32_t *restrict prev = table + (int64_t)(L - 1) * S;
+            int32_t *restrict cur = table + (int64_t)L * S;
+            for (int64_t j = 0; j + h < S; j++)
+                cur[j] = prev[j] < prev[j + h] ? prev[j] : prev[j + h];
+            for (int64_t j = S - h > 0 ? S - h : 0; j < S; j++)
+                cur[j] = prev[j];
+        }
+        int32_t *restrict wp = w + (int64_t)p * X;
+        const int32_t ap = add[p];
         for (int64_t i = 0; i < X; i++) {
-            for (; next <= span[2 * i + 1]; next++) {
-                while (tail > head && row[queue[tail - 1]] >= row[next])
-                    tail--;
-                queue[tail++] = next;
-            }
-            while (queue[head] < span[2 * i])
-                head++;
-            w[p * X + i] = wrap_add(row[queue[head]], add[p]);
+            const int32_t x = table[look[2 * i]], y = table[look[2 * i + 1]];
+            wp[i] = wrap_add(x < y ? x : y, ap);
         }
     }
+    free(table);
+    free(look);
     free(span);
     /* the pace take-over (one pass per pair of paces, or two sweeps when the prices lie
      * on a line: line_costs), then the cap */
