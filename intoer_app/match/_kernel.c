@@ -566,57 +566,46 @@ static inline int64_t piece_of(const int64_t *starts, int64_t S, int64_t from, i
     return from;
 }
 
-/* equal neighbouring pieces joined (HiddenRow._merged), in place; returns the count.
- * The rows of v are then moved together (row p from p * stride to p * count), so the
- * caller takes the first P x count values as the new row without a copy (copying both
- * outputs was 0.15 ms a frame at 100k route frames). A piece is kept where any pace's
- * value differs from the piece before it (the same as from the last piece kept: the
- * pieces joined into it are equal to it), found one row at a time, branch-free. */
+/* equal neighbouring pieces joined (HiddenRow._merged), in place; returns the count (-2
+ * out of memory). The rows of v are then moved together (row p from p * stride to
+ * p * count), so the caller takes the first P x count values as the new row without a
+ * copy (copying both outputs was 0.15 ms a frame at 100k route frames). A piece is kept
+ * where any pace's value differs from the piece before it (the same as from the last
+ * piece kept: the pieces joined into it equal it), marked one row at a time with no
+ * branch on the values, then each row is gathered from the kept positions (0.93 ->
+ * 0.86 ms a step at 100k; writing every value and moving on past kept ones was 0.93:
+ * each write waited for the one before). A value only moves to an address at or before
+ * its own, and past the rows already read. */
 static int64_t join_equal(int P, int64_t X, int64_t *x, int32_t *v, int64_t stride)
 {
+    uint8_t *keep = malloc((size_t)(X > 0 ? X : 1));
     int64_t *kept = malloc(sizeof(int64_t) * (size_t)(X > 0 ? X : 1));
-    uint8_t *differs = malloc((size_t)(X > 0 ? X : 1));
-    if (!kept || !differs) { /* the same, one piece at a time */
+    if (!keep || !kept) {
+        free(keep);
         free(kept);
-        free(differs);
-        int64_t out = X > 0 ? 1 : 0;
-        for (int64_t i = 1; i < X; i++) {
-            int d = 0;
-            for (int p = 0; p < P && !d; p++)
-                d = v[p * stride + i] != v[p * stride + out - 1];
-            if (!d)
-                continue;
-            x[out] = x[i];
-            for (int p = 0; p < P; p++)
-                v[p * stride + out] = v[p * stride + i];
-            out++;
-        }
-        for (int p = 1; p < P; p++)
-            memmove(v + (int64_t)p * out, v + (int64_t)p * stride, sizeof(int32_t) * (size_t)out);
-        return out;
+        return -2;
     }
-    memset(differs, 0, (size_t)(X > 0 ? X : 1));
+    memset(keep, 0, (size_t)(X > 0 ? X : 1));
+    keep[0] = 1;
     for (int p = 0; p < P; p++) {
         const int32_t *restrict row = v + (int64_t)p * stride;
         for (int64_t i = 1; i < X; i++)
-            differs[i] |= row[i] != row[i - 1];
+            keep[i] |= row[i] != row[i - 1];
     }
     int64_t out = 0;
     for (int64_t i = 0; i < X; i++)
-        if (i == 0 || differs[i]) {
+        if (keep[i]) {
             kept[out] = i;
             x[out++] = x[i];
         }
-    /* row p to p * out, in order: each value moves to an address at or before its own,
-     * and past the rows before it, which have been read */
     for (int p = 0; p < P; p++) {
         const int32_t *src = v + (int64_t)p * stride;
         int32_t *dst = v + (int64_t)p * out;
         for (int64_t t = 0; t < out; t++)
             dst[t] = src[kept[t]];
     }
+    free(keep);
     free(kept);
-    free(differs);
     return out;
 }
 
@@ -786,7 +775,7 @@ int64_t intoer_hidden_lowered(int P, int64_t S, const int64_t *starts, const int
 
 /* HiddenRow.fold, second half: the row with the L lowered columns' values where they are
  * cheaper. Out: up to S + 2 L pieces (room: stride ostride); returns how many (vo's rows
- * then of that length, join_equal), -1 on a bad argument. */
+ * then of that length, join_equal), -1 on a bad argument, -2 out of memory. */
 int64_t intoer_hidden_fold(int P, int64_t S, const int64_t *starts, const int32_t *values,
                            int64_t n, int64_t C, const int64_t *cols, const int32_t *vals,
                            int64_t L, const int64_t *lowered, int64_t *xo, int32_t *vo,

@@ -334,6 +334,8 @@ def hidden_fold(starts: np.ndarray, values: np.ndarray, n: int, cols: np.ndarray
     x, v = np.empty(width, np.int64), np.empty((n_p, width), _I32)
     got = _LIB.intoer_hidden_fold(n_p, s, _ptr(starts), _ptr(values), int(n), c, _ptr(cols), _ptr(vals),
                                   count, _ptr(lowered), _ptr(x), _ptr(v), width)
+    if got == -2:
+        raise MemoryError("compiled off-route fold: out of memory")
     if got < 0:
         raise ValueError(f"compiled off-route fold: {n_p} paces or {s} pieces out of its range")
     return _pieces(x, v, got)
