@@ -566,20 +566,36 @@ static inline int64_t piece_of(const int64_t *starts, int64_t S, int64_t from, i
     return from;
 }
 
+/* a P x L array's columns at[0 .. K - 1] moved to the front as P x K, in place (o and i
+ * are the same array: no column moves right) */
+#define COMPACT_OF(name, T)                                                              \
+    INLINE void name(int P, int64_t L, int64_t K, const int32_t *at, T *a)            \
+    {                                                                                 \
+        for (int p = 0; p < P; p++) {                                                 \
+            T *o = a + (int64_t)p * K;                                                \
+            const T *i = a + (int64_t)p * L;                                          \
+            for (int64_t q = 0; q < K; q++)                                           \
+                o[q] = i[at[q]];                                                      \
+        }                                                                             \
+    }
+COMPACT_OF(compact_u8, uint8_t)
+COMPACT_OF(compact_i32, int32_t)
+
 /* equal neighbouring pieces joined (HiddenRow._merged), in place; returns the count (-2
- * out of memory). The rows of v are then moved together (row p from p * stride to
- * p * count), so the caller takes the first P x count values as the new row without a
- * copy (copying both outputs was 0.15 ms a frame at 100k route frames). A piece is kept
- * where any pace's value differs from the piece before it (the same as from the last
- * piece kept: the pieces joined into it equal it), marked one row at a time with no
- * branch on the values, then each row is gathered from the kept positions (0.93 ->
- * 0.86 ms a step at 100k; writing every value and moving on past kept ones was 0.93:
- * each write waited for the one before). A value only moves to an address at or before
- * its own, and past the rows already read. */
+ * out of memory, -1 for more pieces than int32 counts). The rows of v are then moved
+ * together (row p from p * stride to p * count), so the caller takes the first P x count
+ * values as the new row without a copy (copying both outputs was 0.15 ms a frame at 100k
+ * route frames). A piece is kept where any pace's value differs from the piece before it
+ * (the same as from the last piece kept: the pieces joined into it equal it), marked one
+ * row at a time with no branch on the values, then the rows are compacted to the kept
+ * positions as the prune compacts its own (0.93 -> 0.86 ms a step at 100k; writing every
+ * value and moving on past kept ones was 0.93: each write waited for the one before). */
 static int64_t join_equal(int P, int64_t X, int64_t *x, int32_t *v, int64_t stride)
 {
+    if (X > INT32_MAX)
+        return -1; /* positions are kept as int32, as the prune keeps them */
     uint8_t *keep = malloc((size_t)(X > 0 ? X : 1));
-    int64_t *kept = malloc(sizeof(int64_t) * (size_t)(X > 0 ? X : 1));
+    int32_t *kept = malloc(sizeof(int32_t) * (size_t)(X > 0 ? X : 1));
     if (!keep || !kept) {
         free(keep);
         free(kept);
@@ -595,15 +611,10 @@ static int64_t join_equal(int P, int64_t X, int64_t *x, int32_t *v, int64_t stri
     int64_t out = 0;
     for (int64_t i = 0; i < X; i++)
         if (keep[i]) {
-            kept[out] = i;
+            kept[out] = (int32_t)i;
             x[out++] = x[i];
         }
-    for (int p = 0; p < P; p++) {
-        const int32_t *src = v + (int64_t)p * stride;
-        int32_t *dst = v + (int64_t)p * out;
-        for (int64_t t = 0; t < out; t++)
-            dst[t] = src[kept[t]];
-    }
+    compact_i32(P, stride, out, kept, v);
     free(keep);
     free(kept);
     return out;
@@ -895,21 +906,6 @@ CLONES int intoer_gather(int P, int64_t L, const int64_t *real, int64_t S, const
  * is written), their columns into cols_out; with s_m (not 0) the row's pointers (four
  * P x L uint8 arrays) likewise, and slot[j] the kept position of j (-1: none). Returns K,
  * -1 for a row too wide, -2 out of memory. */
-/* a P x L array's columns at[0 .. K - 1] moved to the front as P x K, in place (o and i
- * are the same array: no column moves right) */
-#define COMPACT_OF(name, T)                                                              \
-    INLINE void name(int P, int64_t L, int64_t K, const int32_t *at, T *a)            \
-    {                                                                                 \
-        for (int p = 0; p < P; p++) {                                                 \
-            T *o = a + (int64_t)p * K;                                                \
-            const T *i = a + (int64_t)p * L;                                          \
-            for (int64_t q = 0; q < K; q++)                                           \
-                o[q] = i[at[q]];                                                      \
-        }                                                                             \
-    }
-COMPACT_OF(compact_u8, uint8_t)
-COMPACT_OF(compact_i32, int32_t)
-
 CLONES int64_t intoer_prune(int P, int64_t L, int32_t *m, int32_t *h, const int64_t *cols, const int32_t *ahead,
                             int32_t sw, int has_cap, int32_t cap, int64_t *cols_out, uint8_t *keep,
                             uint8_t *s_m, uint8_t *s_h, uint8_t *flags, uint8_t *paces, int32_t *slot)
