@@ -301,7 +301,7 @@ def test_compiled_margins_are_numpys(monkeypatch):
 
 @needs_kernel
 def test_compiled_prune_keeps_numpys_columns_and_pointers(monkeypatch):
-    """``_prune`` with the compiled pass against numpy's: the same kept columns, costs and
+    """``_prune_unworthy`` with the compiled pass against numpy's: the same kept columns, costs and
     newest pointers (compacted in place), the same slots, with and without a cap; and a
     row where every column is worth keeping gives no new pointers."""
     from intoer_app.match.online import OnlineFlowMatcher
@@ -325,7 +325,7 @@ def test_compiled_prune_keeps_numpys_columns_and_pointers(monkeypatch):
         def run():
             st = stream.StreamState(m.copy(), h.copy(), 7, cols)
             ptr = stream.Pointers(*(a.copy() for a in ptr_arrays), (0, 1, True), cols, np.ones(n, bool))
-            return matcher._prune(st, ahead, ptr)
+            return matcher._prune_unworthy(st, ahead, ptr)
 
         got, got_ptr = run()
         with monkeypatch.context() as numpy_only:

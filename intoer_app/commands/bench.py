@@ -178,6 +178,10 @@ def run_bench(data: BenchData, work: Path, *, lengths: dict[str, int], pushes: i
             _put_length(res, label, {"frames": n, "error": "MemoryError while building the route file"})
             continue
         build_s = time.perf_counter() - t0
+        # the file just written (926 MB at 100k) goes to disk before the pushes are timed,
+        # not beside them on the machine's two cores: a navigation loads a route recorded
+        # before it
+        os.sync()
         say(f"match {label}: pushes")
         m = B.measure_route_subprocess(path, data.query_codes, pushes or PUSHES, window,
                                        max_seconds, model_dir)

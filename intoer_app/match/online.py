@@ -44,6 +44,7 @@ import numpy as np
 
 from intoer_app.match import kernel
 from intoer_app.match.base import check_query, check_route_rows
+from intoer_app.match.beam import beam_keep
 from intoer_app.match.hidden_cost import far_gap
 from intoer_app.match.hidden_row import HiddenRow, sorted_union
 from intoer_app.match.route_vectors import CodeMap, RouteIndex, RouteVectors
@@ -185,7 +186,9 @@ class OnlineFlowMatcher:
     reach in one frame, and around the ``index_candidates`` frames the route index finds
     most alike to the frame -- and keeps every column's off-route nodes as a step
     function (``HiddenRow``), so the work per frame follows the walk, not the route;
-    "all" steps every route column every frame, the exact mode it is checked against."""
+    on a route of many look-alike places the beam (``match/beam.py``) bounds how many
+    tracks are carried on. "all" steps every route column every frame, the exact mode
+    it is checked against."""
 
     def __init__(self, route_desc: np.ndarray, route_mean: np.ndarray, route_std: np.ndarray,
                  params: FlowParams | None = None, route_times: np.ndarray | None = None,
@@ -366,7 +369,7 @@ class OnlineFlowMatcher:
         # cannot change any later answer let go
         res = self._answer(z, sim, frames, near, col_cost, timestamp, new)
         newest = self._ptrs[-1] if self._ptrs and self._ptrs[-1].cols is real and real is not None else None
-        self._state, newest = self._prune(self._state, entry_ahead, newest)
+        self._state, newest = self._prune(self._state, entry_ahead, newest, sc.shape[1])
         if newest is not None:
             self._ptrs[-1] = newest
         return res
@@ -442,8 +445,8 @@ class OnlineFlowMatcher:
         self._bg = bg.fold(real, h, real >= 0)
         return StreamState(st.m, h, st.base, real)
 
-    def _prune(self, st: StreamState, entry_ahead: np.ndarray,
-               newest: Pointers | None) -> tuple[StreamState, Pointers | None]:
+    def _prune(self, st: StreamState, entry_ahead: np.ndarray, newest: Pointers | None,
+               reach: int) -> tuple[StreamState, Pointers | None]:
         """Keep only the columns whose matched nodes can change a later answer (sparse
         only). A column not held starts the next frame from the hidden row, so a matched
         node is worth keeping while its own track is cheaper than joining the route there
@@ -454,9 +457,22 @@ class OnlineFlowMatcher:
         through a track that starts about 5 units above the off-route node beside the
         far end). Hidden costs live on in the hidden row (``_with_background``). The
         newest pointer row, when it is laid out on the same columns, keeps the same
-        positions (``Pointers.kept``; None when it has nothing to let go)."""
+        positions (``Pointers.kept``; None when it has nothing to let go). Then the beam
+        (``match/beam.py``) bounds how many separate stretches are carried on; the
+        pointer row keeps the positions it drops (a backtrace enters it at held ones)."""
         if st.cols is None:
             return st, None
+        st, newest = self._prune_unworthy(st, entry_ahead, newest)
+        protect = 2 * self.params.entry_free * self._sub.u + 1 if self._entry.active else 0
+        at = beam_keep(st.cols, st.m, st.h, reach, self.params.beam, protect)
+        if at is not None:
+            st = StreamState(st.m.take(at, axis=1), st.h.take(at, axis=1), st.base, st.cols[at])
+        return st, newest
+
+    def _prune_unworthy(self, st: StreamState, entry_ahead: np.ndarray,
+                        newest: Pointers | None) -> tuple[StreamState, Pointers | None]:
+        """``_prune``'s first part: the columns whose matched nodes cannot change a later
+        answer let go."""
         if kernel.available() and kernel.int_rows(st.m, st.h):
             arrays = None if newest is None else (newest.s_m, newest.s_h, newest.flags, newest.paces)
             m, h, cols, keep, kept, slot = kernel.prune(st.m, st.h, st.cols, entry_ahead, self._sw, self._cap, arrays)

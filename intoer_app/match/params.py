@@ -126,6 +126,19 @@ class FlowParams:
         one F1 0.0018 lower (docs/performance.md); 20 and 2: the first sparse version's
         values, not tuned (with 200 candidates, every Gardens Point frame, no answer
         changed).
+    ``beam``: candidates "auto": the most separate stretches of matched tracks each of two
+        rankings carries on to the next frame (``match/beam.py``; 0: no limit, the
+        restricted step's exact form). Set on 2026-12-15 for the bench's tiled long
+        routes (issue 13: every place there 56 times; the 100k-frame route held 97
+        stretches at the median frame), against a rule set before the runs: no figure
+        of the 8 accuracy pairs and no walk of the honest protocols in restricted mode
+        (``--sparse``) may change. None changed at 32 or 16 (the honest walks' routes
+        hold at most 20 stretches, cut on one frame at 16; the Nordland pairs up to 75,
+        cut on 463 of their 3,576 frames at 16), and the Nordland pairs not even at 8
+        or 4. 16, of the values that keep every figure, is the one that meets the 5 ms
+        target at 100k frames with room on this machine (push p50 in one process 2.7-3.1
+        ms, 32: 4.0-4.8, none: 6.8-7.6), four times the least that changed nothing.
+        Either ranking alone changed a Nordland pair at 32 (the module's doc).
     ``pace_prior``: offline matcher only: cost added to a whole walk explained at a pace
         other than 1. 0.75: with 0.5 the sliding window's F1 fell to 0.78 / 0.59 (Gardens
         Point right vs left, night vs left), with 0.75 it was 0.96 / 0.997 (docs/accuracy_history.md,
@@ -263,6 +276,8 @@ class FlowParams:
     index_candidates: int = setting(20, "candidates auto: route frames the PCA index proposes",
                                     lo=1, hi=100_000)
     index_window: int = setting(2, "candidates auto: frames kept around each proposed one", lo=0, hi=100_000)
+    beam: int = setting(16, "candidates auto: the most separate stretches of tracks carried on to the next "
+                        "frame (0 = no limit)", lo=0, hi=10**9)
     still_baseline_s: float = setting(1.0, '"repeats its view" compares with the frame this many seconds back',
                                       lo=0, hi=3600)
     still_stand: float = setting(0.0, "how much a repeated view charges walking on (0 free, 1 stand-still)",
