@@ -8,6 +8,7 @@ import numpy as np
 
 from intoer_app.match import FlowParams, make_matcher
 from intoer_app.match.beam import beam_keep
+from intoer_app.match.online import MAX_STEP
 
 
 def _stretches(cols: np.ndarray, reach: int) -> int:
@@ -43,11 +44,11 @@ def _walk(beam: int, route, mean, std, query):
     p = FlowParams(c=0.9, still_cosine=1.0, beam=beam)
     m = make_matcher("online", route, mean, std, p, route_times=np.arange(len(route), dtype=float))
     assert m._sparse
-    reach = (p.k_plus_1 - 1) * p.subdivide + 1
+    reach = max((p.k_plus_1 - 1) * p.subdivide + 1, MAX_STEP * p.subdivide)  # what one step joins
     held, answers = [], []
     for t, q in enumerate(query):
         answers.append(m.push(q, float(t)).route_index)
-        held.append(_stretches(m._state.cols, max(reach, 32 * p.subdivide)))
+        held.append(_stretches(m._state.cols, reach))
     return answers, held
 
 
@@ -58,7 +59,7 @@ def test_a_repeating_route_carries_on_at_most_the_beam_and_answers_as_without_it
     query = (base[truth] + rng.normal(0, 0.2, (truth.size, base.shape[1]))).astype(np.float32)
     free, held_free = _walk(0, route, mean, std, query)
     bounded, held_bounded = _walk(2, route, mean, std, query)
-    assert max(held_free) > 2  # the look-alike copies hold tracks of their own
-    assert max(held_bounded) <= 2
+    assert max(held_free) > 4  # the look-alike copies hold tracks of their own
+    assert max(held_bounded) <= 4  # two rankings' first two each
     assert bounded == free
     assert sum(a is not None and abs(a - t) <= 2 for a, t in zip(bounded, truth)) >= 0.8 * truth.size

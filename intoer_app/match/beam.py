@@ -8,7 +8,8 @@ Counting as separate the stretches a step cannot join (``reach`` apart: 32 route
 at the shipped settings), the bench's 100k-frame route (tiled from the 1,771 Nordland
 summer frames, so every place is there 56 times) holds 97 at the median frame, 595 at
 the 95th percentile and 845 at most; its 10k-frame route 25, 62 and 83; the real
-1,771-frame Nordland route (winter walked on summer) 1, 11 and 19 (2026-12-15).
+1,771-frame Nordland route, winter walked on summer frame for frame, 1, 11 and 19; the
+two Nordland pairs of docs/accuracy.md, through the product path, up to 75 (2026-12-15).
 
 The beam carries on the first ``FlowParams.beam`` stretches of two rankings: by their
 cheapest matched node (the tracks that may be the next answer), and by how far their
@@ -24,12 +25,12 @@ position; F1 0.955 -> 0.949); by the margin, the whole Nordland pair fell 0.991 
 What the beam drops is only matched nodes: the off-route costs of their columns live on
 in the off-route row (``hidden_row.py``), and a dropped place the index proposes again
 is stepped again, joining from the off-route node beside it. The answer and its margins
-are read from the whole row before the beam applies, and at the frames that follow the
-position margin's cheapest alternative (a node more than twice the 19 columns of the
-k + 1 children from the answer) lies in the answer's own stretch or in the next
-cheapest one, both kept. This is what exactness gives up: a dropped track that would
-have become the cheapest later starts again from the off-route node, a switch cost
-dearer.
+are read from the whole row before the beam applies; the position margin's cheapest
+rival (a node more than twice the 19 columns of the k + 1 children from the answer)
+lies in the answer's own stretch or in the next cheapest one, and both are kept, so the
+next frame's margins start from the same rivals. What exactness gives up: a dropped
+track that would have become the cheapest later starts again from the off-route node,
+a switch cost dearer.
 """
 
 from __future__ import annotations
