@@ -308,7 +308,7 @@ class OnlineFlowMatcher:
         held = self._state.cols[self._state.cols >= 0]  # where the tracks held can reach
         if self._entry.active:  # a walk heading for the route's start may join it there
             starts.append(np.zeros(1, np.int64))
-            ends.append(np.array([2 * p.entry_free * u + 1]))
+            ends.append(np.array([self._entry_columns()]))
         c = self._bg.cheapest_column()  # the cheapest off-route node is always stepped
         starts.append(np.array([c]))
         ends.append(np.array([c + 1]))
@@ -463,11 +463,14 @@ class OnlineFlowMatcher:
         if st.cols is None:
             return st, None
         st, newest = self._prune_unworthy(st, entry_ahead, newest)
-        protect = 2 * self.params.entry_free * self._sub.u + 1 if self._entry.active else 0
+        protect = self._entry_columns() if self._entry.active else 0
         at = beam_keep(st.cols, st.m, st.h, reach, self.params.beam, protect)
-        if at is not None:
-            st = StreamState(st.m.take(at, axis=1), st.h.take(at, axis=1), st.base, st.cols[at])
-        return st, newest
+        return (st if at is None else st.taken(at)), newest
+
+    def _entry_columns(self) -> int:
+        """Route columns from the start where a walk heading for the route may join it:
+        the free stretch and the one where the entry prior rises (``route_entry.py``)."""
+        return 2 * self.params.entry_free * self._sub.u + 1
 
     def _prune_unworthy(self, st: StreamState, entry_ahead: np.ndarray,
                         newest: Pointers | None) -> tuple[StreamState, Pointers | None]:
@@ -488,8 +491,7 @@ class OnlineFlowMatcher:
                 worth &= m < self._cap
             keep |= worth
         keep &= st.cols >= 0
-        at = np.flatnonzero(keep)  # take() by index: 2.5x faster than a boolean mask on axis 1
-        kept = StreamState(st.m.take(at, axis=1), st.h.take(at, axis=1), st.base, st.cols[at])
+        kept = st.taken(np.flatnonzero(keep))
         return kept, None if newest is None or keep.all() else newest.kept(keep)
 
     def _unseen_cost(self, near: np.ndarray | None, col_cost: np.ndarray) -> int | None:

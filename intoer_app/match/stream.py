@@ -200,6 +200,11 @@ class StreamState:
     def column(self, k: int) -> int:
         return int(k) if self.cols is None else int(self.cols[k])
 
+    def taken(self, at: np.ndarray) -> "StreamState":
+        """The state at the positions ``at`` of its layout only (``take`` by index: 2.5x
+        faster than a boolean mask on axis 1)."""
+        return StreamState(self.m.take(at, axis=1), self.h.take(at, axis=1), self.base, self.cols[at])
+
     def best(self) -> tuple[int, int, bool]:
         """Cheapest node (pace, column, matched); on a tie matched beats hidden only when
         strictly cheaper (the graph's rule: ties go to "off route"), then lowest pace and
