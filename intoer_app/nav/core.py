@@ -77,7 +77,7 @@ class NavigationCore:
             return StepResult(frame.seq, frame.timestamp, None, cues, self.last_skip_reason)
         desc = self.embedder.decode(code)
         match = self.matcher.push(desc, frame.timestamp)
-        cues += list(self.policy.update(match))
+        cues += list(self.policy.update(match, frame.gnss))
         return StepResult(frame.seq, frame.timestamp, match, cues)
 
     def _unreadable_cues(self, frame: Frame) -> list[Cue]:

@@ -21,9 +21,11 @@ from functools import cached_property
 import numpy as np
 
 from intoer_app.config import check_fields, setting
+from intoer_app.capture.frame import GnssFix
 from intoer_app.errors import RouteFileError
 from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import usual_spacing
+from intoer_app.nav.gnss_gate import RouteFixes, gate, verdict
 from intoer_app.route.model import Landmark
 from intoer_app.speak.cue import Cue, CueKind, Priority
 
@@ -214,6 +216,32 @@ class PolicySettings:
     # Value: 3 s, the first design's, not tuned.
     position_fresh_s: float = setting(3.0, "where am I answers a position only from a match this recent",
                                       lo=0, lo_open=True, hi=3600)
+    # Where the route was recorded with a GNSS receiver and the walk has one too, a fix
+    # farther from the route's fixes than both fixes' errors allow takes the position
+    # away (``nav/gnss_gate.py``): "off route" when it is outside every recorded fix's
+    # allowance, no position when it is outside those of the matched place (within
+    # ``gnss_near_s`` of route time of it). The camera alone said "off route" 13-34 s
+    # after a detour began on the Gardens Point day walks (docs/honest_walks.md).
+    # Values, set from published receiver behaviour before any use, not measured here
+    # (no dataset of this project records GNSS): horizontal error about ``gnss_error_m``
+    # per unit of HDOP at one sigma (5 m: single-frequency consumer receivers' usual
+    # user-equivalent range error), ``gnss_sigmas`` 3 of it for the pair of fixes, and
+    # never less than ``gnss_floor_m`` (30 m: street multipath moves a consumer fix by
+    # 10-30 m with a good HDOP; below that a fix is not trusted to rule a place out).
+    # Deep urban canyons can move a fix by up to 100 m (the plausibility bound,
+    # docs/reliability.md), mostly with a worse HDOP and so a wider allowance; where a
+    # fix is that wrong with a good HDOP, the gate takes a true position away for as
+    # long as it lasts (``gnss_gate = false`` turns it off).
+    # ``gnss_near_s`` 10 s of route: the matched place may be a few frames off (the
+    # matcher's wrong answers lie within 5 frames of the truth on the pace walks).
+    gnss_gate: bool = setting(True, "a GNSS fix far from the route's recorded fixes takes the position away")
+    gnss_error_m: float = setting(5.0, "gnss_gate: one-sigma horizontal error per unit of HDOP, metres",
+                                  lo=0, lo_open=True, hi=1000)
+    gnss_sigmas: float = setting(3.0, "gnss_gate: how many combined errors a fix may be from a recorded one",
+                                 lo=0, lo_open=True, hi=100)
+    gnss_floor_m: float = setting(30.0, "gnss_gate: the least allowance, metres", lo=0, hi=10_000)
+    gnss_near_s: float = setting(10.0, "gnss_gate: route seconds either side of the matched place whose "
+                                 "fixes count as there", lo=0, hi=3600)
 
     def __post_init__(self) -> None:
         check_fields(self, "[policy]")
@@ -234,6 +262,7 @@ class RouteFacts:
     timestamps: tuple[float, ...] | None = None
     frame_spacing_m: float | None = None
     cum_dist_m: tuple[float, ...] | None = None
+    fixes: RouteFixes | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         if self.n_frames < 2:
@@ -268,7 +297,8 @@ class RouteFacts:
         ts = tuple(float(x) for x in np.asarray(route.timestamps, dtype=float)) \
             if route.timestamps is not None and len(route.timestamps) == n else None
         return cls(name=route.name, n_frames=n, landmarks=tuple(route.landmarks),
-                   timestamps=ts, frame_spacing_m=frame_spacing_m, cum_dist_m=cum)
+                   timestamps=ts, frame_spacing_m=frame_spacing_m, cum_dist_m=cum,
+                   fixes=RouteFixes.from_fixes(route.gnss[:n]) if route.gnss else None)
 
     def distance_m(self, a: float, b: float) -> float | None:
         """Route distance from frame ``a`` to frame ``b`` (fractional frames allowed)."""
@@ -378,6 +408,7 @@ class CuePolicy:
         self.settings = settings or PolicySettings()
         self.verbosity = Verbosity(self.settings.verbosity)
         self._m = _Memory()
+        self.gnss_gated = 0  # matched frames whose position a GNSS fix took away
 
     # ----------------------------------------------------------------- public API
     @property
@@ -414,8 +445,11 @@ class CuePolicy:
             text += " " + ", ".join(parts) + "."
         return self._emit([Cue(CueKind.STARTED, text, Priority.HIGH, time=t)])
 
-    def update(self, m: MatchResult) -> list[Cue]:
+    def update(self, m: MatchResult, fix: GnssFix | None = None) -> list[Cue]:
+        """The cues of one matched frame; ``fix``: the walker's GNSS fix at that frame,
+        if any (``gnss_gate``)."""
         mem, s = self._m, self.settings
+        m = self._gated(m, fix)
         mem.frame = m.query_index
         t = float(m.timestamp)
         obs = None if m.route_index is None else \
@@ -442,6 +476,20 @@ class CuePolicy:
             cues = [c for c in cues if c.kind in (CueKind.ARRIVED, CueKind.OFF_ROUTE,
                                                    CueKind.BACK_ON_ROUTE)]
         return self._emit(cues)
+
+    def _gated(self, m: MatchResult, fix: GnssFix | None) -> MatchResult:
+        """``m`` as the GNSS gate lets it through (``nav/gnss_gate.py``); counts the
+        frames it took a position from (``gnss_gated``)."""
+        s = self.settings
+        if not s.gnss_gate or fix is None or self.route.fixes is None:
+            return m
+        fps = self.route.frames_per_second or 1.0
+        decided = verdict(m.route_index, fix, self.route.fixes, int(round(s.gnss_near_s * fps)),
+                          s.gnss_error_m, s.gnss_sigmas, s.gnss_floor_m)
+        out = gate(m, decided)
+        if out is not m and m.route_index is not None:
+            self.gnss_gated += 1
+        return out
 
     def where_am_i(self, t: float) -> list[Cue]:
         mem = self._m
