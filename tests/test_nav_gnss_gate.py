@@ -72,6 +72,7 @@ def test_nothing_is_checked_without_a_stated_error_or_enough_route_fixes():
     assert list(sparse.frame) == list(range(0, 50, 5))
     assert verdict(12, fix_at(0.0, 12 * 1.4), sparse, 2, **GATE) == AGREES
     assert verdict(12, fix_at(0.0, 12 * 1.4), sparse, 1, **GATE) == UNCHECKED  # no fix within 1 frame
+    assert verdict(12, fix_at(500.0, 12 * 1.4), sparse, 1, **GATE) == OFF  # but far from every fix
 
 
 def test_verdicts_off_the_route_away_from_the_matched_place_and_agreeing():

@@ -99,6 +99,14 @@ def verdict(route_index: int | None, fix: GnssFix | None, fixes: RouteFixes | No
     route without fixes, or no fix recorded near the matched frame)."""
     if fix is None or fixes is None or fix.quality < 1:
         return UNCHECKED
+    near = None
+    if route_index is not None:
+        # the matched place first: a walker on the route agrees with it, and the whole
+        # route (1.5 ms a frame at 100k fixes, against 0.02 ms) is then not read
+        near = fixes.excess_m(fix, error_m, sigmas, floor_m,
+                              (route_index - near_frames, route_index + near_frames))
+        if near is not None and near <= 0:
+            return AGREES
     whole = fixes.excess_m(fix, error_m, sigmas, floor_m)
     if whole is None:
         return UNCHECKED
@@ -106,11 +114,7 @@ def verdict(route_index: int | None, fix: GnssFix | None, fixes: RouteFixes | No
         return OFF
     if route_index is None:
         return AGREES
-    near = fixes.excess_m(fix, error_m, sigmas, floor_m,
-                          (route_index - near_frames, route_index + near_frames))
-    if near is None:
-        return UNCHECKED
-    return ELSEWHERE if near > 0 else AGREES
+    return UNCHECKED if near is None else ELSEWHERE
 
 
 def gate(m: MatchResult, decided: str) -> MatchResult:
