@@ -1,4 +1,5 @@
-"""The cue policy: what the user hears, decided from the matcher's answers alone.
+"""The cue policy: what the user hears, decided from the matcher's answers (and, where a
+receiver is fitted, whether its GNSS fix rules the matched place out: ``nav/gnss_gate.py``).
 
 Pure and deterministic: no clocks, no I/O. Time comes from the ``MatchResult``
 timestamps and the ``t`` arguments, so a replayed walk produces exactly the cues of the
@@ -222,8 +223,8 @@ class PolicySettings:
     # allowance, no position when it is outside those of the matched place (within
     # ``gnss_near_s`` of route time of it). The camera alone said "off route" 13-34 s
     # after a detour began on the Gardens Point day walks (docs/honest_walks.md).
-    # Values, set from published receiver behaviour before any use, not measured here
-    # (no dataset of this project records GNSS): horizontal error about ``gnss_error_m``
+    # Values chosen before any use from typical consumer-receiver figures, not measured
+    # here (no dataset of this project records GNSS): horizontal error about ``gnss_error_m``
     # per unit of HDOP at one sigma (5 m: single-frequency consumer receivers' usual
     # user-equivalent range error), ``gnss_sigmas`` 3 of it for the pair of fixes, and
     # never less than ``gnss_floor_m`` (30 m: street multipath moves a consumer fix by
