@@ -49,7 +49,7 @@ sys.path.insert(0, str(REPO))
 
 import study_common as sc  # noqa: E402
 
-from intoer_app.capture.frame import Frame  # noqa: E402
+from intoer_app.capture.frame import Frame, Motion  # noqa: E402
 from intoer_app.capture.replay import list_images, read_image  # noqa: E402
 from intoer_app.evaluation.embed_cache import CachedEmbedder  # noqa: E402
 from intoer_app.evaluation.product_walk import product_walk  # noqa: E402
@@ -61,21 +61,29 @@ from intoer_app.speak.cue import CueKind  # noqa: E402
 DATA = Path(os.environ.get("INTOER_DATASETS", REPO.parent / "shared" / "datasets"))
 GP = DATA / "gardens_point_walking"
 WHERE_EVERY = 10
+IDEAL_STANDING, IDEAL_WALKING = 0.03, 1.4  # m/s^2: sensor noise; a walker's steps (--ideal-imu)
+IDEAL_IMU = {"on": False}
 TARGET_OFF, TARGET_BACK = 5, 10  # frames
 
 
 def spec_frames(folder: Path, frames: tuple[int, ...], times: np.ndarray,
-                noise: tuple[int, ...] = ()) -> "iter":
+                noise: tuple[int, ...] = (), ideal_imu: bool = False) -> "iter":
     """The frames of an honest walk (``evaluation/protocols.py``): original frames of a
     traverse folder, in the spec's order, on the spec's own clock, with sensor noise
-    where the walker stands still."""
+    where the walker stands still. ``ideal_imu``: each frame also carries what a
+    perfect IMU would say (standing on a frame that repeats the one before, walking on
+    every other): an upper bound for studies, which no real IMU reaches."""
     files = list_images(folder)
     for k, (i, t) in enumerate(zip(frames, times)):
         image = read_image(files[i])
         if noise and noise[k] >= 0:
             rng = np.random.default_rng(noise[k])
             image = np.clip(image + rng.normal(0.0, 2.0, image.shape), 0, 255).astype(np.uint8)
-        yield Frame(seq=k, timestamp=float(t), image=image, source=str(files[i]))
+        motion = None
+        if ideal_imu:
+            still = k > 0 and frames[k] == frames[k - 1]
+            motion = Motion(IDEAL_STANDING if still else IDEAL_WALKING, 100, 1.0)
+        yield Frame(seq=k, timestamp=float(t), image=image, source=str(files[i]), motion=motion)
 
 
 def spec_landmarks(spec: WalkSpec) -> list[Landmark]:
@@ -129,7 +137,7 @@ def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path | None = 
 
     def feed():
         policy = pipe["core"].policy
-        for f in spec_frames(w.walk_dir, w.walk_frames, w.walk_times, w.walk_noise):
+        for f in spec_frames(w.walk_dir, w.walk_frames, w.walk_times, w.walk_noise, IDEAL_IMU["on"]):
             if step["q"] >= 0:
                 state.append(policy.state)
                 position.append(policy.position)
@@ -508,6 +516,9 @@ def main(argv=None) -> int:
                     help="step only the candidate columns however short the route (the restricted "
                          "mode, which routes this short skip: online.SPARSE_ABOVE = 0), to check it "
                          "against the exact one (issue 13); for studies, not for docs")
+    ap.add_argument("--ideal-imu", action="store_true",
+                    help="attach to every walk frame what a perfect IMU would say (standing on a "
+                         "repeated frame, walking otherwise): an upper bound; for studies, not for docs")
     ap.add_argument("--heard", action="store_true",
                     help="also render each walk's cues through the audio engine (espeak-ng) "
                          "and print what was heard: utterances/min, share in full, cut, dropped, "
@@ -520,6 +531,7 @@ def main(argv=None) -> int:
 
     from intoer_app.match.params import FlowParams
 
+    IDEAL_IMU["on"] = a.ideal_imu
     if a.sparse:
         from intoer_app.match import online
 
@@ -564,7 +576,7 @@ def main(argv=None) -> int:
         print("\n" + heard_table(results))
     sw = sweep_table(sweep(results, settings))
     print("\n" + sw)
-    if not a.no_docs and not overrides and not match_overrides and not a.sparse:
+    if not a.no_docs and not overrides and not match_overrides and not a.sparse and not a.ideal_imu:
         write_docs(results, tab, tot, settings, sw)
     return 0
 

@@ -38,7 +38,7 @@ class FakeDai:
     | 'comm' actions for successive get() calls (then frames forever)."""
 
     def __init__(self, *, connect_failures: int = 0, scripts: list[list[str]] | None = None,
-                 devices: list[str] = ()) -> None:
+                 devices: list[str] = (), imu: str = "none") -> None:
         self.connect_failures = connect_failures
         self.scripts = list(scripts or [])
         self.connects = 0
@@ -49,10 +49,15 @@ class FakeDai:
         self.depth_requested: list[tuple] = []
         self.clock = 100.0
         self.available = list(devices)
+        # the IMU: "none" (a node that never reports), "walk" (steps: |a| swings 2 m/s^2 at
+        # 2 Hz), "stand" (sensor noise only), "fail" (start() refuses a pipeline with it)
+        self.imu = imu
+        self.imu_nodes = 0
         fake = self
         self.XLinkError = FakeXLinkError
         self.CameraBoardSocket = types.SimpleNamespace(CAM_A="CAM_A", CAM_B="CAM_B", CAM_C="CAM_C")
         self.ImgFrame = types.SimpleNamespace(Type=types.SimpleNamespace(BGR888i="BGR888i"))
+        self.IMUSensor = types.SimpleNamespace(ACCELEROMETER_RAW="ACCELEROMETER_RAW")
 
         class DeviceInfo:
             def __init__(self, device_id: str = "") -> None:
@@ -125,11 +130,14 @@ class FakeDai:
                     Device()  # the implicit default device, like depthai
                 self.actions = fake.scripts.pop(0) if fake.scripts else []
                 self.depth_size = None
+                self.has_imu = False
 
             def create(self, node_cls):
                 return node_cls(self)
 
             def start(self):
+                if fake.imu == "fail" and self.has_imu:
+                    raise RuntimeError("IMU not available on this device")
                 fake.connects += 1
 
             def stop(self):
@@ -169,8 +177,53 @@ class FakeDai:
             def depth(self):
                 return Output("depth", self.size, [])
 
+        class Reading:
+            def __init__(self, t: float, a: tuple[float, float, float]) -> None:
+                self._t = t
+                self.x, self.y, self.z = a
+
+            def getTimestamp(self):
+                return timedelta(seconds=self._t)
+
+        class ImuQueue:
+            def __init__(self) -> None:
+                self.t = fake.clock
+
+            def tryGetAll(self):
+                """The readings since the last call, at 100 Hz, in batches of 5."""
+                if fake.imu not in ("walk", "stand"):
+                    return []
+                rng = np.random.default_rng(int(self.t * 1000))
+                out = []
+                while self.t + 0.01 <= fake.clock:
+                    self.t += 0.01
+                    swing = 2.0 * np.sin(2 * np.pi * 2.0 * self.t) if fake.imu == "walk" else 0.0
+                    a = (0.1, 0.2, 9.8 + swing + rng.normal(0.0, 0.02))
+                    out.append(types.SimpleNamespace(acceleroMeter=Reading(self.t, a)))
+                return [types.SimpleNamespace(packets=out[i:i + 5]) for i in range(0, len(out), 5)]
+
+        class IMU:
+            def __init__(self, pipeline):
+                pipeline.has_imu = True
+                fake.imu_nodes += 1
+                self.sensors = []
+
+            def enableIMUSensor(self, sensor, rate):
+                assert sensor == "ACCELEROMETER_RAW" and rate > 0
+                self.sensors.append((sensor, rate))
+
+            def setBatchReportThreshold(self, n):
+                assert n >= 1
+
+            def setMaxBatchReports(self, n):
+                assert n >= 1
+
+            @property
+            def out(self):
+                return types.SimpleNamespace(createOutputQueue=lambda maxSize=16, blocking=False: ImuQueue())
+
         self.Pipeline = Pipeline
-        self.node = types.SimpleNamespace(Camera=Camera, StereoDepth=StereoDepth)
+        self.node = types.SimpleNamespace(Camera=Camera, StereoDepth=StereoDepth, IMU=IMU)
 
 
 class FakeRs:

@@ -19,6 +19,19 @@ class GnssFix:
     age_s: float = 0.0
 
 
+@dataclass(frozen=True)
+class Motion:
+    """How the camera moved over the ``window_s`` seconds up to a frame, from its IMU:
+    the spread (standard deviation, m/s^2) of the acceleration's magnitude over
+    ``samples`` accelerometer readings. A walker's steps shake a body-worn camera by
+    metres a second squared at about two steps a second; standing, what is left is the
+    body's sway and the sensor's noise (``match/standing.py`` decides which)."""
+
+    accel_std: float
+    samples: int
+    window_s: float
+
+
 @dataclass
 class Frame:
     """One camera frame.
@@ -32,5 +45,6 @@ class Frame:
     image: np.ndarray  # HxWx3 uint8, BGR (OpenCV order)
     depth: np.ndarray | None = None  # HxW uint16 millimetres, aligned to image
     gnss: GnssFix | None = None
+    motion: Motion | None = None  # from the camera's IMU, where it has one
     source: str = ""
     extra: dict = field(default_factory=dict)

@@ -3,7 +3,11 @@
 Pipeline: ``Camera`` node on CAM_A -> ``requestOutput((w, h), BGR888i, fps)`` -> host
 queue of size 1 (only the newest frame matters for navigation). With ``depth=True`` a
 ``StereoDepth`` node built on the two mono cameras is aligned to CAM_A and scaled to
-the colour size, so ``Frame.depth`` pixels correspond to ``Frame.image`` pixels.
+the colour size, so ``Frame.depth`` pixels correspond to ``Frame.image`` pixels. With
+``imu=True`` (the default) an ``IMU`` node streams the accelerometer at ``IMU_HZ``, and
+each frame carries the last second's summary (``Frame.motion``, ``capture/motion.py``):
+it tells a walker standing at a crossing from one walking over featureless ground. A
+device without an IMU (or whose IMU fails to start) streams without it, once warned.
 
 The SDK module is injectable (``dai_module=``) so the link-loss handling is tested
 against a fake of the calls used here; on the device it is ``import depthai``.
@@ -17,12 +21,14 @@ from datetime import timedelta
 from typing import Any
 
 from intoer_app.capture.frame import Frame
+from intoer_app.capture.motion import MotionWindow
 from intoer_app.capture.reconnect import Backoff, LinkLost, LiveCamera
 from intoer_app.errors import CameraLibraryMissing
 
 log = logging.getLogger(__name__)
 
 INSTALL_HINT = "pip install 'intoer_app[oak]'"
+IMU_HZ = 100  # accelerometer readings a second: 50 a step, ample for telling steps from standing
 
 # Text of the RuntimeErrors depthai raises when the USB link dies mid-stream.
 LINK_ERROR_MARKERS = ("X_LINK", "XLINK", "Communication exception", "disconnected",
@@ -53,11 +59,12 @@ class OakCamera(LiveCamera):
     """An OAK-D (any RVC2/RVC4 model) as a ``Camera``; ``device_id`` picks one of several."""
 
     def __init__(self, device_id: str | None = None, *, width: int = 640, height: int = 480,
-                 fps: float = 10.0, depth: bool = False, read_timeout_s: float = 3.0,
+                 fps: float = 10.0, depth: bool = False, imu: bool = True, read_timeout_s: float = 3.0,
                  backoff: Backoff | None = None, on_event=None, dai_module: Any = None) -> None:
         super().__init__(backoff=backoff, on_event=on_event, width=width, height=height, fps=fps)
         self.device_id = device_id or None
         self.want_depth = depth
+        self.want_imu = imu
         self.read_timeout_s = read_timeout_s
         self.name = f"oak:{self.device_id}" if self.device_id else "oak"
         self._dai = dai_module
@@ -65,6 +72,8 @@ class OakCamera(LiveCamera):
         self._pipeline = None
         self._rgb_q = None
         self._depth_q = None
+        self._imu_q = None
+        self._motion = MotionWindow()
         self._last_depth = None  # (timestamp_s, array)
 
     def _connect(self) -> None:
@@ -87,10 +96,32 @@ class OakCamera(LiveCamera):
             stereo.setDepthAlign(dai.CameraBoardSocket.CAM_A)
             stereo.setOutputSize(self.width, self.height)
             self._depth_q = stereo.depth.createOutputQueue(maxSize=1, blocking=False)
-        pipeline.start()
+        try:
+            self._imu_q = self._imu_queue(pipeline) if self.want_imu else None
+            pipeline.start()
+        except Exception as exc:
+            if not self.want_imu or self._is_link_error(exc):
+                raise
+            log.warning("%s: starting without the IMU (%s); standing is judged from the view",
+                        self.name, exc)
+            self.want_imu = False
+            self._disconnect()
+            self._connect()
+            return
+        self._motion = MotionWindow()
         self._last_depth = None
         log.info("%s: streaming %dx%d @ %.1f fps%s", self.name, self.width, self.height,
                  self.fps, " + aligned depth" if self.want_depth else "")
+
+    def _imu_queue(self, pipeline):
+        """The accelerometer's queue (raw readings, m/s^2; batches of 5, so a frame at 10
+        frames/s finds about 2 batches waiting)."""
+        dai = self._dai
+        imu = pipeline.create(dai.node.IMU)
+        imu.enableIMUSensor(dai.IMUSensor.ACCELEROMETER_RAW, IMU_HZ)
+        imu.setBatchReportThreshold(5)
+        imu.setMaxBatchReports(20)
+        return imu.out.createOutputQueue(maxSize=50, blocking=False)
 
     def _grab(self) -> Frame | None:
         msg = self._rgb_q.get(timedelta(seconds=self.read_timeout_s))
@@ -106,11 +137,17 @@ class OakCamera(LiveCamera):
             # Depth and colour are not hardware-synchronised; attach only a close one.
             if self._last_depth is not None and abs(self._last_depth[0] - ts) <= 1.5 / self.fps:
                 frame.depth = self._last_depth[1]
+        if self._imu_q is not None:
+            for data in self._imu_q.tryGetAll():
+                for packet in data.packets:
+                    a = packet.acceleroMeter
+                    self._motion.add(a.getTimestamp().total_seconds(), a.x, a.y, a.z)
+            frame.motion = self._motion.at(ts)
         return frame
 
     def _disconnect(self) -> None:
         pipeline, device = self._pipeline, self._device
-        self._pipeline = self._device = self._rgb_q = self._depth_q = None
+        self._pipeline = self._device = self._rgb_q = self._depth_q = self._imu_q = None
         if pipeline is not None:
             pipeline.stop()
         if device is not None:

@@ -4,7 +4,9 @@ Layout::
 
     manifest.json   schema, kind (record|navigate), camera, route file, model sha, settings
     frames/000000.jpg ...           (+ 000000_depth.png when the camera gave depth)
-    frames.csv      seq,timestamp,file,depth_file,lat,lon,quality,sats,hdop,age_s
+    frames.csv      seq,timestamp,file,depth_file,lat,lon,quality,sats,hdop,age_s,
+                    accel_std,accel_samples,accel_window_s  (the IMU's summary; a session
+                    written before these columns reads back without it)
     events.csv      time,frame,kind,value    (buttons, camera/gnss lost/back, nav start/finish)
     cues.csv        time,frame,kind,text,priority                       (navigate)
     positions.csv   frame,route_index,confidence                        (navigate)
@@ -36,15 +38,16 @@ from typing import Any, TextIO
 import cv2
 import numpy as np
 
-from intoer_app.capture.frame import Frame, GnssFix
+from intoer_app.capture.frame import Frame, GnssFix, Motion
 from intoer_app.errors import CaptureError
 from intoer_app.private import DIR_MODE, open_private, private_dir
 
 log = logging.getLogger(__name__)
 
 SCHEMA_VERSION = 1
-FRAMES_HEADER = ["seq", "timestamp", "file", "depth_file", "lat", "lon", "quality", "sats",
-                 "hdop", "age_s"]
+FRAMES_HEADER_NO_IMU = ["seq", "timestamp", "file", "depth_file", "lat", "lon", "quality", "sats",
+                        "hdop", "age_s"]
+FRAMES_HEADER = FRAMES_HEADER_NO_IMU + ["accel_std", "accel_samples", "accel_window_s"]
 EVENTS_HEADER = ["time", "frame", "kind", "value"]
 CUES_HEADER = ["time", "frame", "kind", "text", "priority"]
 POSITIONS_HEADER = ["frame", "route_index", "confidence"]
@@ -148,10 +151,13 @@ class SessionWriter:
         else:
             self.frames_not_saved += 1
         g: GnssFix | None = frame.gnss
+        m: Motion | None = frame.motion
         self._row("frames.csv", [frame.seq, _f(frame.timestamp), name, depth_name,
                                  _f(g.lat) if g else "", _f(g.lon) if g else "",
                                  g.quality if g else "", g.satellites if g else "",
-                                 _f(g.hdop) if g else "", _f(g.age_s) if g else ""])
+                                 _f(g.hdop) if g else "", _f(g.age_s) if g else "",
+                                 _f(m.accel_std) if m else "", m.samples if m else "",
+                                 _f(m.window_s) if m else ""])
 
     def event(self, t: float, kind: str, value: str = "", frame: int = -1) -> None:
         self._row("events.csv", [_f(t), frame, kind, value])
@@ -306,6 +312,7 @@ class FrameRow:
     file: str
     depth_file: str
     gnss: GnssFix | None
+    motion: Motion | None = None
 
 
 @dataclass
@@ -344,7 +351,7 @@ def load_session(folder: Path) -> SessionData:
             raise CaptureError(f"{mpath}: field {key!r} is {type(manifest[key]).__name__}, "
                                f"not {'an object' if kind is dict else 'text'}")
     fpath, epath, ppath = folder / "frames.csv", folder / "events.csv", folder / "positions.csv"
-    frames = [_frame_row(fpath, n, r) for n, r in _csv_rows(fpath, FRAMES_HEADER)]
+    frames = [_frame_row(fpath, n, r) for n, r in _csv_rows(fpath, FRAMES_HEADER, also=FRAMES_HEADER_NO_IMU)]
     events = [SessionEvent(_num(epath, n, r, "time", float, finite=False), _num(epath, n, r, "frame", int),
                            r["kind"], r["value"])
               for n, r in _csv_rows(epath, EVENTS_HEADER, required=False)]
@@ -355,8 +362,10 @@ def load_session(folder: Path) -> SessionData:
     return SessionData(folder, manifest, frames, events, cues, positions)
 
 
-def _csv_rows(path: Path, header: list[str], required: bool = True) -> list[tuple[int, dict[str, str]]]:
-    """(line number, row) of every whole row of a session CSV."""
+def _csv_rows(path: Path, header: list[str], required: bool = True,
+              also: list[str] | None = None) -> list[tuple[int, dict[str, str]]]:
+    """(line number, row) of every whole row of a session CSV (``also``: an older header
+    that is read too)."""
     if not path.exists():
         if required:
             raise CaptureError(f"{path}: missing from session")
@@ -364,7 +373,7 @@ def _csv_rows(path: Path, header: list[str], required: bool = True) -> list[tupl
     try:
         with path.open(newline="", encoding="utf-8") as fh:
             reader = csv.DictReader(fh)
-            if reader.fieldnames != header:
+            if reader.fieldnames != header and (also is None or reader.fieldnames != also):
                 raise CaptureError(f"{path}: unexpected columns {reader.fieldnames} (want {header})")
             # A walk cut off by power loss may end in a half-written row: keep whole rows only.
             return [(reader.line_num, r) for r in reader if None not in r.values() and None not in r]
@@ -397,8 +406,12 @@ def _frame_row(path: Path, line: int, r: dict[str, str]) -> FrameRow:
                        _num(path, line, r, "quality", int), _num(path, line, r, "sats", int),
                        _num(path, line, r, "hdop", float, True),
                        _num(path, line, r, "age_s", float, True) or 0.0)
+    motion = None
+    if r.get("accel_std"):
+        motion = Motion(_num(path, line, r, "accel_std", float), _num(path, line, r, "accel_samples", int),
+                        _num(path, line, r, "accel_window_s", float))
     return FrameRow(_num(path, line, r, "seq", int), _num(path, line, r, "timestamp", float),
-                    r["file"], r["depth_file"], gnss)
+                    r["file"], r["depth_file"], gnss, motion)
 
 
 def cue_row(cue) -> list[str]:

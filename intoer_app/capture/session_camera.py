@@ -78,7 +78,7 @@ class SessionCamera:
         if row.depth_file:
             depth = cv2.imread(str(self.folder / "frames" / row.depth_file), cv2.IMREAD_UNCHANGED)
         return decoded_frame(row.seq, row.timestamp, self.folder / "frames" / row.file,
-                             depth=depth, gnss=row.gnss)
+                             depth=depth, gnss=row.gnss, motion=row.motion)
 
     def close(self) -> None:
         self._i = 0

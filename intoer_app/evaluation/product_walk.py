@@ -129,14 +129,14 @@ class _Watch:
         self.times: list[float] = []
         self.seconds = 0.0
 
-    def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
+    def push(self, desc: np.ndarray, timestamp: float = 0.0, motion=None) -> MatchResult:
         if self.whole_walk or self.keep:
             self.seen.append(np.asarray(desc, np.float32))
         self.times.append(float(timestamp))
         if self.whole_walk:
             return MatchResult(len(self.times) - 1, None, 0.0, timestamp=float(timestamp))
         t0 = time.perf_counter()
-        res = self.inner.push(desc, timestamp)
+        res = self.inner.push(desc, timestamp, motion)
         self.seconds += time.perf_counter() - t0
         return res
 

@@ -13,7 +13,9 @@ from intoer_app.match.result import MatchResult
 class Matcher(Protocol):
     """Feeds query descriptors (decoded float32, one per frame) and answers per frame."""
 
-    def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult: ...
+    def push(self, desc: np.ndarray, timestamp: float = 0.0, motion=None) -> MatchResult:
+        """``motion``: the camera's ``Frame.motion`` (IMU), used by the online matcher
+        to tell standing from walking; the others take it and ignore it."""
 
     def run(self, descs: np.ndarray) -> list[MatchResult]: ...
 

@@ -110,7 +110,7 @@ class OfflineFlowMatcher:
         frame = int(self.axis.frame_of[column])
         return j, float(1 - cost[i, frame]) if frame >= 0 else 0.0
 
-    def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
+    def push(self, desc: np.ndarray, timestamp: float = 0.0, motion=None) -> MatchResult:
         p = self.params
         self._z.append(self._std.push(check_query(desc, self.route_z.shape[1])))
         cost, dp, path = self._solve(np.stack(self._z))

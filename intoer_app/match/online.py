@@ -53,6 +53,7 @@ from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import RouteAxis, usual_spacing
 from intoer_app.match.route_entry import RouteEntry
 from intoer_app.match.similarity import RunningStandardizer, discount_evidence, novelty, standing
+from intoer_app.match.standing import imu_standing
 from intoer_app.match.stream import BIG, COST, JUMP_H, Pointers, StreamState, advance, backtrace, expected_steps, first_row, step_costs
 
 VIEW_HISTORY = 64  # query views kept for the stand-still baseline (over 6 s at 10 frames/s)
@@ -317,14 +318,22 @@ class OnlineFlowMatcher:
         return spans_layout(np.concatenate(starts + [held]), np.concatenate(ends + [held + k]), k,
                             self._sub.n_sub), near
 
-    def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
+    def push(self, desc: np.ndarray, timestamp: float = 0.0, motion=None) -> MatchResult:
+        """One frame's answer. ``motion``: the camera's ``Motion`` from its IMU, if any:
+        standing (``imu_standing``), walking on costs the stand-still prior whatever the
+        view does; moving, it stays free even where the view repeats (featureless
+        ground); without a verdict the view decides (``standing_drift``)."""
         p = self.params
         z = self._std.push(check_query(desc, self.route.dim))
         before, further = self._views_before(timestamp)
         new = novelty(before, z, p.still_cosine)
         self._views.append((float(timestamp), z))
         dt, spacing = self._elapsed(timestamp)
-        sc = self._steps(dt, spacing, new, new < 1.0 and standing(z, before, further, p.standing_drift))
+        imu = imu_standing(motion, p.still_accel_std, p.still_accel_samples)
+        if imu is None:
+            sc = self._steps(dt, spacing, new, new < 1.0 and standing(z, before, further, p.standing_drift))
+        else:
+            sc = self._steps(dt, spacing, 0.0, True) if imu else self._steps(dt, spacing, new, False)
         if self._sparse:
             real, near = self._candidates(z, sc.shape[1])
         else:

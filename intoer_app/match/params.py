@@ -90,6 +90,19 @@ class FlowParams:
         too-dark start (frames 131-197), where the view is noise whether the train moves
         or not, so it ships off. Telling standing from moving in the dark wants another
         sensor (the OAK-D's IMU), not the view.
+    ``still_accel_std``, ``still_accel_samples``: online, with a camera that has an IMU
+        (``Frame.motion``, ``match/standing.py``): the walker stands when the
+        acceleration's magnitude varied less than this (m/s^2) over the last second, on
+        at least this many readings; walking on then costs the stand-still prior,
+        whatever the view does, and a moving walker stays free to walk on where the view
+        repeats. Without a verdict (no IMU, too few readings) the view decides, as
+        before. 0.3 m/s^2: between a standing wearer's sway and sensor noise (about
+        0.02-0.15) and the shake of walking steps, even slow ones with a cane (0.5 and
+        more), chosen before any use from typical figures of body-worn accelerometers,
+        not measured here (no dataset of this project records an IMU); 20 readings: a
+        fifth of a second's at the OAK's 100 Hz (``capture/oak.py``). What an ideal
+        standing signal gives on the stop walks is in docs/honest_walks.md (day stop
+        walk F1 0.871 -> 0.996).
     ``paces``: the walk's pace relative to the recording (route seconds per walk
         second) is unknown -- a blind pedestrian with a cane usually walks slower than
         the helper who recorded the route, and speeds up and slows down -- so the online
@@ -278,6 +291,10 @@ class FlowParams:
     index_window: int = setting(2, "candidates auto: frames kept around each proposed one", lo=0, hi=100_000)
     beam: int = setting(16, "candidates auto: the most separate stretches of tracks carried on to the next "
                         "frame (0 = no limit)", lo=0, hi=10**9)
+    still_accel_std: float = setting(0.3, "IMU: the walker stands when the acceleration's magnitude varies "
+                                     "less than this over a second (m/s^2; 0 = never)", lo=0, hi=100)
+    still_accel_samples: int = setting(20, "IMU: fewest readings in that second for a verdict", lo=2,
+                                       hi=100_000)
     still_baseline_s: float = setting(1.0, '"repeats its view" compares with the frame this many seconds back',
                                       lo=0, hi=3600)
     still_stand: float = setting(0.0, "how much a repeated view charges walking on (0 free, 1 stand-still)",

@@ -29,7 +29,7 @@ class SingleFrameMatcher:
         self._std = RunningStandardizer(route_mean, route_std, self.params.prior_frames)
         self._t = 0
 
-    def push(self, desc: np.ndarray, timestamp: float = 0.0) -> MatchResult:
+    def push(self, desc: np.ndarray, timestamp: float = 0.0, motion=None) -> MatchResult:
         z = self._std.push(check_query(desc, self.route_z.shape[1]))
         d = np.clip(1.0 - self.route_z @ z, 0.0, 2.0)
         j = int(np.argmin(d))

@@ -76,7 +76,7 @@ class NavigationCore:
         if code is None:
             return StepResult(frame.seq, frame.timestamp, None, cues, self.last_skip_reason)
         desc = self.embedder.decode(code)
-        match = self.matcher.push(desc, frame.timestamp)
+        match = self.matcher.push(desc, frame.timestamp, frame.motion)
         cues += list(self.policy.update(match, frame.gnss))
         return StepResult(frame.seq, frame.timestamp, match, cues)
 

@@ -1,0 +1,123 @@
+"""Standing still, told by the camera's IMU (``Frame.motion``): the summary per frame
+(``capture/motion.py``), the OAK backend's accelerometer stream (a fake of depthai: no
+OAK is attached here), the session record of it, and the matcher holding a stop on a
+real walk (the shipped model, a SQLite route, real Gardens Point frames) where the view
+alone lets the position run on."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import dataset
+from test_live_fakes import FakeDai
+from intoer_app.capture.frame import Frame, Motion
+from intoer_app.capture.motion import MotionWindow
+from intoer_app.capture.oak import OakCamera
+from intoer_app.capture.session import SessionWriter, load_session
+from intoer_app.match.params import FlowParams
+from intoer_app.match.standing import imu_standing
+
+P = FlowParams()
+
+
+def test_the_window_keeps_one_second_and_sums_up_the_magnitude():
+    w = MotionWindow(window_s=1.0)
+    assert w.at(0.0) is None
+    for k in range(300):  # 3 s at 100 Hz: standing 1 s, then steps swinging |a| by 2 m/s^2
+        t = k / 100
+        swing = 2.0 * math.sin(2 * math.pi * 2.0 * t) if t >= 1.0 else 0.0
+        w.add(t, 0.0, 0.0, 9.81 + swing)
+    walking = w.at(2.99)
+    assert walking.samples == 100 and walking.window_s == 1.0
+    assert walking.accel_std == pytest.approx(2.0 / math.sqrt(2.0), rel=0.02)
+    w2 = MotionWindow()
+    for k in range(100):
+        w2.add(k / 100, 0.0, 0.0, 9.81)
+    assert w2.at(0.99).accel_std == pytest.approx(0.0, abs=1e-9)
+    assert w2.at(5.0) is None  # a stalled stream says nothing, not "standing"
+
+
+def test_a_verdict_needs_enough_readings():
+    assert imu_standing(Motion(0.05, 100, 1.0), P.still_accel_std, P.still_accel_samples) is True
+    assert imu_standing(Motion(1.4, 100, 1.0), P.still_accel_std, P.still_accel_samples) is False
+    assert imu_standing(Motion(0.05, 5, 1.0), P.still_accel_std, P.still_accel_samples) is None
+    assert imu_standing(None, P.still_accel_std, P.still_accel_samples) is None
+    assert imu_standing(Motion(0.05, 100, 1.0), 0.0, P.still_accel_samples) is None  # 0 = never
+
+
+def _frames(mode: str, n: int = 15) -> tuple[list[Frame], FakeDai]:
+    dai = FakeDai(imu=mode)
+    cam = OakCamera(width=64, height=48, fps=10, dai_module=dai)
+    cam.open()
+    frames = [cam.read() for _ in range(n)]
+    cam.close()
+    return frames, dai
+
+
+def test_oak_frames_carry_the_accelerometer_summary():
+    walking, dai = _frames("walk")
+    assert dai.imu_nodes == 1
+    last = walking[-1].motion
+    assert last.samples >= 95 and last.accel_std > 1.0
+    assert imu_standing(last, P.still_accel_std, P.still_accel_samples) is False
+    standing, _ = _frames("stand")
+    assert standing[-1].motion.accel_std < 0.1
+    assert imu_standing(standing[-1].motion, P.still_accel_std, P.still_accel_samples) is True
+    quiet, _ = _frames("none")
+    assert all(f.motion is None for f in quiet)
+
+
+def test_an_oak_whose_imu_fails_streams_without_it(caplog):
+    frames, dai = _frames("fail")
+    assert len(frames) == 15 and all(f.image is not None and f.motion is None for f in frames)
+    assert dai.imu_nodes == 1 and dai.connects == 1
+    assert "starting without the IMU" in caplog.text
+
+
+def test_sessions_keep_the_motion_and_read_older_ones(tmp_path):
+    img = np.zeros((8, 8, 3), np.uint8)
+    w = SessionWriter(tmp_path / "s", kind="navigate", camera="oak")
+    w.write_frame(Frame(0, 1.0, img, motion=Motion(0.0375, 97, 1.0)))
+    w.write_frame(Frame(1, 1.1, img))
+    w.close()
+    rows = load_session(tmp_path / "s").frames
+    assert rows[0].motion == Motion(0.0375, 97, 1.0) and rows[1].motion is None
+    # a session written before the IMU columns
+    path = tmp_path / "s" / "frames.csv"
+    table = list(csv.reader(path.open()))
+    with path.open("w", newline="") as fh:
+        csv.writer(fh).writerows([r[:10] for r in table])
+    assert [r.motion for r in load_session(tmp_path / "s").frames] == [None, None]
+
+
+def test_a_stop_is_held_where_the_imu_says_the_walker_stands(tmp_path):
+    """day_right 0..59 on a day_left 0..59 route, standing 15 frames at frame 30 (the
+    frame repeated, as a camera held still sees it): with the IMU's verdict every answer
+    during the stop is the stop's place; with the view alone the matcher cannot tell
+    standing from walking on and gives the place up (no position) or runs on."""
+    from intoer_app.embed.embedder import Embedder
+    from intoer_app.evaluation.product_walk import FolderFrames, product_walk
+
+    gp = dataset("gardens_point_walking")
+    stop_at, stop = 30, 15
+    walk_idx = list(range(stop_at + 1)) + [stop_at] * stop + list(range(stop_at + 1, 60))
+    standing = [False] * (stop_at + 1) + [True] * stop + [False] * (60 - stop_at - 1)
+    emb = Embedder()
+
+    def walk(with_imu: bool):
+        frames = FolderFrames(gp / "day_right", walk_idx)
+        if with_imu:
+            frames = (replace(f, motion=Motion(0.03 if s else 1.4, 100, 1.0))
+                      for f, s in zip(frames, standing))
+        return product_walk(FolderFrames(gp / "day_left", range(60)), frames, emb)
+
+    during = slice(stop_at + 1 + 4, stop_at + 1 + stop)  # after the first few frames of it
+    held = walk(True).pred[during]
+    free = walk(False).pred[during]
+    assert np.all(np.abs(held - stop_at) <= 2), held
+    assert np.sum(np.abs(free - stop_at) <= 2) < held.size, free
