@@ -105,13 +105,17 @@ class OakCamera(LiveCamera):
             log.warning("%s: starting without the IMU (%s); standing is judged from the view",
                         self.name, exc)
             self.want_imu = False
-            self._disconnect()
+            try:
+                self._disconnect()  # the pipeline that did not start
+            except Exception as stop_exc:  # noqa: BLE001 - it is being dropped either way
+                log.debug("%s: closing the failed pipeline: %s", self.name, stop_exc)
             self._connect()
             return
         self._motion = MotionWindow()
         self._last_depth = None
-        log.info("%s: streaming %dx%d @ %.1f fps%s", self.name, self.width, self.height,
-                 self.fps, " + aligned depth" if self.want_depth else "")
+        log.info("%s: streaming %dx%d @ %.1f fps%s%s", self.name, self.width, self.height,
+                 self.fps, " + aligned depth" if self.want_depth else "",
+                 f" + IMU at {IMU_HZ} Hz" if self._imu_q is not None else "")
 
     def _imu_queue(self, pipeline):
         """The accelerometer's queue (raw readings, m/s^2; batches of 5, so a frame at 10
