@@ -62,7 +62,6 @@ DATA = Path(os.environ.get("INTOER_DATASETS", REPO.parent / "shared" / "datasets
 GP = DATA / "gardens_point_walking"
 WHERE_EVERY = 10
 IDEAL_STANDING, IDEAL_WALKING = 0.03, 1.4  # m/s^2: sensor noise; a walker's steps (--ideal-imu)
-IDEAL_IMU = {"on": False}
 TARGET_OFF, TARGET_BACK = 5, 10  # frames
 
 
@@ -122,7 +121,7 @@ class WalkResult:
 
 
 def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path | None = None,
-            params=None) -> WalkResult:
+            params=None, ideal_imu: bool = False) -> WalkResult:
     """Record the spec's route into a route file, then walk it through the product
     (``evaluation/product_walk.py``, the path every evaluation takes; ``tmp`` is unused:
     the route file lives in a temp folder of its own)."""
@@ -137,7 +136,7 @@ def run_one(w: WalkSpec, embedder, settings: PolicySettings, tmp: Path | None = 
 
     def feed():
         policy = pipe["core"].policy
-        for f in spec_frames(w.walk_dir, w.walk_frames, w.walk_times, w.walk_noise, IDEAL_IMU["on"]):
+        for f in spec_frames(w.walk_dir, w.walk_frames, w.walk_times, w.walk_noise, ideal_imu):
             if step["q"] >= 0:
                 state.append(policy.state)
                 position.append(policy.position)
@@ -531,7 +530,6 @@ def main(argv=None) -> int:
 
     from intoer_app.match.params import FlowParams
 
-    IDEAL_IMU["on"] = a.ideal_imu
     if a.sparse:
         from intoer_app.match import online
 
@@ -545,7 +543,7 @@ def main(argv=None) -> int:
     results = []
     with tempfile.TemporaryDirectory(prefix="intoer_guidance_") as td:
         for w in chosen:
-            r = run_one(w, emb, settings, Path(td), params)
+            r = run_one(w, emb, settings, Path(td), params, a.ideal_imu)
             results.append(r)
             print(f"{w.name}: {r.seconds:.0f} s, position {_pct(r.scores['position'])}, "
                   f"off {r.scores['off_delay']}, back {r.scores['back_delay']}, "

@@ -121,7 +121,7 @@ def test_a_detour_the_camera_cannot_see_is_said_off_route_and_no_place_is_said_w
     answers = _track(n)
     without = _heard(CuePolicy(_facts(n, route)), answers, [None] * n)
     assert CueKind.OFF_ROUTE not in [k for _, k in without]
-    assert (CueKind.LANDMARK_REACHED in [k for _, k in without])  # the camera's track reaches door 1
+    assert CueKind.LANDMARK_REACHED in [k for _, k in without]  # the camera's track reaches door 1
     policy = CuePolicy(_facts(n, route))
     heard = _heard(policy, answers, walk)
     off = [q for q, k in heard if k is CueKind.OFF_ROUTE]
@@ -200,7 +200,7 @@ def test_the_gate_on_a_real_walk_through_the_product_path(tmp_path):
     assert len(plain.route.gnss) == n and all(g is not None for g in plain.route.gnss)
     cues = [(s.seq, c.kind) for s in plain.log.steps for c in s.cues]
     assert CueKind.OFF_ROUTE not in [k for _, k in cues]
-    assert (CueKind.LANDMARK_REACHED, ) == tuple(k for q, k in cues if k is CueKind.LANDMARK_REACHED)
+    assert [k for _, k in cues].count(CueKind.LANDMARK_REACHED) == 1
 
     gated = walk(walk_fixes)
     cues = [(s.seq, c.kind) for s in gated.log.steps for c in s.cues]

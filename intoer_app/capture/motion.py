@@ -12,6 +12,7 @@ matcher's (``match/standing.py``), so a replayed session decides as the live wal
 from __future__ import annotations
 
 import math
+import statistics
 from collections import deque
 
 from intoer_app.capture.frame import Motion
@@ -28,7 +29,7 @@ class MotionWindow:
 
     def add(self, t: float, ax: float, ay: float, az: float) -> None:
         """One reading at time ``t`` (s, the frames' clock), acceleration in m/s^2."""
-        self._readings.append((float(t), math.sqrt(ax * ax + ay * ay + az * az)))
+        self._readings.append((float(t), math.hypot(ax, ay, az)))
 
     def at(self, t: float) -> Motion | None:
         """The summary of the readings in ``(t - window_s, t]``; None with fewer than two
@@ -38,6 +39,4 @@ class MotionWindow:
         mags = [m for ts, m in self._readings if ts <= t]
         if len(mags) < 2:
             return None
-        mean = sum(mags) / len(mags)
-        var = sum((m - mean) ** 2 for m in mags) / (len(mags) - 1)
-        return Motion(math.sqrt(var), len(mags), self.window_s)
+        return Motion(statistics.stdev(mags), len(mags), self.window_s)

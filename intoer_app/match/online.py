@@ -330,10 +330,11 @@ class OnlineFlowMatcher:
         self._views.append((float(timestamp), z))
         dt, spacing = self._elapsed(timestamp)
         imu = imu_standing(motion, p.still_accel_std, p.still_accel_samples)
-        if imu is None:
-            sc = self._steps(dt, spacing, new, new < 1.0 and standing(z, before, further, p.standing_drift))
-        else:
-            sc = self._steps(dt, spacing, 0.0, True) if imu else self._steps(dt, spacing, new, False)
+        if imu:  # held whatever the view does
+            sc = self._steps(dt, spacing, 0.0, True)
+        else:  # moving (False) stays free to walk on; no verdict (None): the view decides
+            sc = self._steps(dt, spacing, new, imu is None and new < 1.0
+                             and standing(z, before, further, p.standing_drift))
         if self._sparse:
             real, near = self._candidates(z, sc.shape[1])
         else:

@@ -28,9 +28,8 @@ from typing import Sequence
 import numpy as np
 
 from intoer_app.capture.frame import GnssFix
+from intoer_app.gnss.plausible import EARTH_RADIUS_M
 from intoer_app.match.result import MatchResult
-
-EARTH_RADIUS_M = 6371008.8  # mean radius; the local plane below is good to metres over kilometres
 
 AGREES, ELSEWHERE, OFF, UNCHECKED = "agrees", "elsewhere", "off", "unchecked"
 
@@ -86,7 +85,8 @@ class RouteFixes:
 
 
 def _plane(lat: np.ndarray, lon: np.ndarray, lat0: float, lon0: float) -> tuple[np.ndarray, np.ndarray]:
-    """Equirectangular metres east and north of (lat0, lon0)."""
+    """Equirectangular metres east and north of (lat0, lon0): good to metres over the
+    kilometres of a walked route."""
     k = math.pi / 180.0 * EARTH_RADIUS_M
     return (lon - lon0) * k * math.cos(math.radians(lat0)), (lat - lat0) * k
 

@@ -24,6 +24,7 @@ import numpy as np
 from intoer_app.config import check_fields, setting
 from intoer_app.capture.frame import GnssFix
 from intoer_app.errors import RouteFileError
+from intoer_app.gnss.plausible import EARTH_RADIUS_M
 from intoer_app.match.result import MatchResult
 from intoer_app.match.route_axis import usual_spacing
 from intoer_app.nav.gnss_gate import RouteFixes, gate, verdict
@@ -333,7 +334,7 @@ def gnss_cumulative_m(gnss, n_frames: int, smooth: int = 5) -> tuple[float, ...]
     lon = np.array([f.lon for _, f in have], dtype=float)
     if smooth > 1:
         lat, lon = _symmetric_mean(lat, smooth // 2), _symmetric_mean(lon, smooth // 2)
-    r = 6371008.8
+    r = EARTH_RADIUS_M
     p1, p2 = np.radians(lat[:-1]), np.radians(lat[1:])
     dphi, dlmb = p2 - p1, np.radians(lon[1:] - lon[:-1])
     a = np.sin(dphi / 2) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(dlmb / 2) ** 2
