@@ -121,3 +121,51 @@ def test_a_stop_is_held_where_the_imu_says_the_walker_stands(tmp_path):
     free = walk(False).pred[during]
     assert np.all(np.abs(held - stop_at) <= 2), held
     assert np.sum(np.abs(free - stop_at) <= 2) < held.size, free
+
+
+def test_a_standing_walker_whose_view_is_blocked_is_not_told_off_route():
+    """day_right 0..79 on a day_left 0..79 route; at frame 30 the walker stops for 20 s
+    and the view is blocked (a bus pulls up in front of the camera: 20 frames of the
+    corridor dataset, a place unlike the route). The camera alone takes that for leaving
+    the route and says "Off route."; with the IMU saying the walker stands, the policy
+    holds the track (``PolicySettings.imu_hold_s``): no "Off route.", not even to "where
+    am I?" during the wait, and the landmark after the stop is still announced."""
+    from intoer_app.embed.embedder import Embedder
+    from intoer_app.evaluation.product_walk import FolderFrames, product_walk
+    from intoer_app.nav.policy import PolicySettings
+    from intoer_app.route.model import Landmark
+    from intoer_app.speak.cue import CueKind
+
+    gp, corridor = dataset("gardens_point_walking"), dataset("corridor", "query")
+    stop_at, stop, n = 30, 20, 80
+    views = list(FolderFrames(gp / "day_right", range(stop_at + 1))) \
+        + list(FolderFrames(corridor, range(stop))) \
+        + list(FolderFrames(gp / "day_right", range(stop_at + 1, n)))
+    standing = [stop_at < k <= stop_at + stop for k in range(len(views))]
+    ask = stop_at + 12  # "where am I?" 12 s into the wait
+    emb = Embedder()
+    marks = [Landmark(65, "door", "door 1")]
+
+    def walk(motion: bool, policy=None):
+        frames = [replace(f, seq=k, timestamp=float(k),
+                          motion=Motion(0.03 if s else 1.4, 100, 1.0) if motion else None)
+                  for k, (f, s) in enumerate(zip(views, standing))]
+        res = product_walk(FolderFrames(gp / "day_left", range(n)), frames, emb, landmarks=marks,
+                           policy=policy, buttons={ask: ["where_am_i"]})
+        return [(c.frame, c.kind, c.text) for c in res.log.cues]
+
+    def off(cues):
+        return [q for q, k, _ in cues if k is CueKind.OFF_ROUTE]
+
+    def answer(cues):
+        return next(t for q, k, t in cues if k is CueKind.WHERE_AM_I)
+
+    camera_alone = walk(False)
+    assert off(camera_alone) and stop_at < off(camera_alone)[0] <= stop_at + stop, camera_alone
+    no_hold = walk(True, PolicySettings(imu_hold_s=0))
+    assert off(no_hold), no_hold  # the matcher's own answers do not hold the track
+    held = walk(True)
+    assert not off(held), held
+    assert off(walk(True, PolicySettings(imu_hold_s=5))), "the hold is bounded"
+    assert answer(camera_alone) == "Off route." and answer(held) != "Off route.", held
+    assert [k for _, k, _ in held].count(CueKind.LANDMARK_REACHED) == 1, held

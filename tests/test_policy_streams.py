@@ -500,3 +500,33 @@ def test_landmark_ahead_carries_a_deadline_before_it_is_reached():
     for c in ahead:
         lm_frame = 30 if "door" in c.text else 60
         assert c.deadline == pytest.approx(lm_frame * DT - reached_gap, abs=DT)
+
+
+def test_a_walker_the_imu_says_stands_is_held_on_the_route_for_a_bounded_time():
+    """On route to frame 20, then standing (``MatchResult.standing``) while the view is
+    blocked: the frames against the track are neutral for ``imu_hold_s``, "where am I?"
+    does not reckon the walker on past where they stopped, and after the bound (or
+    without the IMU's verdict) the same frames say "off route"."""
+    def stream(standing: bool | None):
+        walk = [on(q, q) for q in range(21)]
+        return walk + [MatchResult(q, None, 0.0, -0.1, None, timestamp=q * DT, standing=standing)
+                       for q in range(21, 61)]
+
+    def off_at(settings: PolicySettings, standing: bool | None):
+        cues = run(CuePolicy(facts(), settings), stream(standing))
+        return [q for q, k, _ in cues if k is CueKind.OFF_ROUTE]
+
+    assert off_at(PolicySettings(), None) == [25]  # off_route_frames after the track's end
+    assert off_at(PolicySettings(), False) == [25]
+    assert off_at(PolicySettings(), True) == []
+    # the bound: 40 frames x 0.45 s = 18 s of standing; a 5 s hold lets it count after it
+    assert off_at(PolicySettings(imu_hold_s=5.0), True) == [21 + int(5.0 / DT) + 5]
+    assert off_at(PolicySettings(imu_hold_s=0.0), True) == [25]
+
+    def where(standing: bool | None) -> str:
+        p = CuePolicy(facts(), PolicySettings())
+        run(p, stream(standing)[:22])  # one frame into the stop
+        return p.where_am_i(21 * DT + 2.0)[0].text  # asked 2 s later
+
+    assert where(True) == CuePolicy(facts(), PolicySettings())._position_words(21)  # stopped at 21 * DT
+    assert where(True) != where(None)  # the camera alone reckons the walker on

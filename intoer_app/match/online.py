@@ -377,7 +377,7 @@ class OnlineFlowMatcher:
             self._state = st
         # the answer reads every node stepped this frame; only then are the ones that
         # cannot change any later answer let go
-        res = self._answer(z, sim, frames, near, col_cost, timestamp, new)
+        res = self._answer(z, sim, frames, near, col_cost, timestamp, new, imu)
         newest = self._ptrs[-1] if self._ptrs and self._ptrs[-1].cols is real and real is not None else None
         self._state, newest = self._prune(self._state, entry_ahead, newest, sc.shape[1])
         if newest is not None:
@@ -517,7 +517,8 @@ class OnlineFlowMatcher:
         low = self._bg.min() + self._sw + d_far - int(self._hid[0])
         return max(low if self._cap is None else min(low, self._cap), 0)
 
-    def _answer(self, z, sim, frames, near, col_cost, timestamp, novelty_: float) -> MatchResult:
+    def _answer(self, z, sim, frames, near, col_cost, timestamp, novelty_: float,
+                standing_: bool | None) -> MatchResult:
         p, st = self.params, self._state
         pace, sub, on = st.best()
         k_sub = (p.k_plus_1 - 1) * self._sub.u + 1
@@ -550,6 +551,7 @@ class OnlineFlowMatcher:
             recent=recent + (j,),
             unsure=unsure,
             novelty=float(novelty_),
+            standing=standing_,
         )
         self._t += 1
         return res

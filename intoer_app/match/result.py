@@ -17,6 +17,9 @@ class MatchResult:
     is low. ``novelty`` (0..1, ``similarity.novelty``) is how much new evidence the frame
     brought: about 0 when it repeats the view before it (a walker standing still), so
     that an unsure answer then is not taken as a sign of having left the route.
+    ``standing`` is the IMU's verdict for the frame (``match/standing.py``): True when
+    the walker stands, False when moving, None without one (no IMU, too few readings,
+    or a matcher that does not use it).
     ``similarity`` is the raw standardized cosine similarity of the chosen pair (for
     diagnostics), ``best_index`` the single-frame nearest neighbour.
 
@@ -37,6 +40,7 @@ class MatchResult:
     recent: tuple[int | None, ...] = ()
     unsure: bool = False
     novelty: float = 1.0
+    standing: bool | None = None
 
     @property
     def on_route(self) -> bool:

@@ -236,6 +236,18 @@ class PolicySettings:
     # long as it lasts (``gnss_gate = false`` turns it off).
     # ``gnss_near_s`` 10 s of route: the matched place may be a few frames off (the
     # matcher's wrong answers lie within 5 frames of the truth on the pace walks).
+    # While tracking, a walker the camera's IMU says is standing (``MatchResult.standing``)
+    # has neither left the route nor moved along it, so for up to this long a frame that
+    # speaks against the track (a bus passing in front of the camera, people crossing)
+    # is neutral (and "where am I?" does not reckon the walker on past where they
+    # stopped). A walker who moves on is counted again at once. Without an IMU verdict nothing changes.
+    # Value: 120 s, chosen before any use: longer than most waits at a signalled
+    # crossing (a pedestrian cycle is 60-120 s), and a bound because an IMU that takes a
+    # smooth ride (a wheelchair, a tram) for standing would otherwise keep "off route"
+    # from being said at all; 0 = off. Not measured on walks: no dataset here records an
+    # IMU (tests/test_imu_standing.py, a real stop with the view blocked).
+    imu_hold_s: float = setting(120.0, "while the IMU says the walker stands, frames against the track are "
+                                "neutral for up to this many seconds (0 = off)", **_SECONDS)
     gnss_gate: bool = setting(True, "a GNSS fix far from the route's recorded fixes takes the position away")
     gnss_error_m: float = setting(5.0, "gnss_gate: one-sigma horizontal error per unit of HDOP, metres",
                                   lo=0, lo_open=True, hi=1000)
@@ -391,6 +403,7 @@ class _Memory:
     tight: bool = False  # the newest frame's match agreed with the track line
     last_accepted: _Obs | None = None
     last_confident_t: float | None = None
+    standing_since: float | None = None  # while ON: when the IMU's "standing" began
     passed: set = field(default_factory=set)  # indices into RouteFacts.landmarks
     ahead_said: set = field(default_factory=set)
     progress_said: float = 0.0
@@ -430,9 +443,11 @@ class CuePolicy:
         if mem.state is not _State.ON or not fresh or mem.against >= 2 or mem.pos is None \
                 or not mem.tight:
             return None
-        # Dead reckoning since the newest accepted match, at the walker's own pace.
+        # Dead reckoning since the newest accepted match, at the walker's own pace, and
+        # not past the moment the IMU said the walker stopped.
         fps = self._pace_fps() or 0.0
-        dt = min(max(0.0, t - mem.last_accepted.t), s.position_fresh_s) if mem.last_accepted else 0
+        until = t if mem.standing_since is None else min(t, mem.standing_since)
+        dt = min(max(0.0, until - mem.last_accepted.t), s.position_fresh_s) if mem.last_accepted else 0
         return int(min(self.route.n_frames - 1, math.floor(mem.pos + fps * dt + 0.5)))
 
     def start(self, t: float) -> list[Cue]:
@@ -440,7 +455,7 @@ class CuePolicy:
         if self.verbosity is not Verbosity.QUIET:
             parts = [f"Route {self.route.name}" if self.route.name else "Route"]
             if self.route.length_m is not None:
-                parts.append(f"about {_round_m(self.route.length_m)} metres")
+                parts.append(f"about {_metres(self.route.length_m)}")
             if self.route.landmarks:
                 k = len(self.route.landmarks)
                 parts.append(f"{k} landmark{'s' if k != 1 else ''}")
@@ -461,7 +476,9 @@ class CuePolicy:
         if obs is not None and obs.confidence >= s.position_confidence:
             mem.last_confident_t = t
         mem.times.append((m.query_index, t))
-        if mem.state is _State.ON and obs is None and m.unsure and m.novelty < s.repeat_novelty:
+        if self._held(m, obs, t):
+            cues = []  # standing (the IMU says): not leaving the route, not moving along it
+        elif mem.state is _State.ON and obs is None and m.unsure and m.novelty < s.repeat_novelty:
             cues = []  # standing still, most likely: no evidence either way
         elif mem.state is _State.ON:
             cues = self._update_on(obs, t)
@@ -478,6 +495,19 @@ class CuePolicy:
             cues = [c for c in cues if c.kind in (CueKind.ARRIVED, CueKind.OFF_ROUTE,
                                                    CueKind.BACK_ON_ROUTE)]
         return self._emit(cues)
+
+    def _held(self, m: MatchResult, obs: _Obs | None, t: float) -> bool:
+        """Is this frame neutral because the IMU says the tracked walker stands
+        (``imu_hold_s``)? Only a frame that would count against the track is held; the
+        rest take their usual course."""
+        mem, s = self._m, self.settings
+        if mem.state is not _State.ON or not m.standing or s.imu_hold_s <= 0:
+            mem.standing_since = None
+            return False
+        if mem.standing_since is None:
+            mem.standing_since = t
+        supports = obs is not None and self._consistent(mem.last_accepted, obs, mem.pos)
+        return not supports and t - mem.standing_since <= s.imu_hold_s
 
     def _gated(self, m: MatchResult, fix: GnssFix | None) -> MatchResult:
         """``m`` as the GNSS gate lets it through (``nav/gnss_gate.py``); counts the
@@ -739,7 +769,7 @@ class CuePolicy:
                 if d is None or d < 4:
                     text = f"{label} ahead."
                 else:
-                    text = f"{label} in about {_round_m(d)} metres."
+                    text = f"{label} in about {_metres(d)}."
                 if reached:
                     # Two landmarks close together: one utterance, said at once, rather
                     # than an "ahead" queued behind "reached" that comes too late.
@@ -858,7 +888,7 @@ class CuePolicy:
         text = names.get(round(milestone, 6), f"{int(round(milestone))} percent of the way.")
         d = self.route.distance_m(pos, self.route.n_frames - 1)
         if d is not None:
-            text += f" About {_round_m(d)} metres to go."
+            text += f" About {_metres(d)} to go."
         else:
             left = len(self.route.landmarks) - len(self._m.passed)
             if left:
@@ -876,14 +906,14 @@ class CuePolicy:
         nxt = None if i is None else r.landmarks[i]
         if nxt is not None:
             d = r.distance_m(pos, nxt.frame_index)
-            text += f" Next {nxt.label}" + (f", in about {_round_m(d)} metres." if d and d >= 4
+            text += f" Next {nxt.label}" + (f", in about {_metres(d)}." if d and d >= 4
                                             else ".")
             left = len(r.landmarks) - len(self._m.passed)
             if left > 1:
                 text += f" {left} landmarks to go."
         else:
             d = r.distance_m(pos, r.n_frames - 1)
-            text += f" About {_round_m(d)} metres to the end." if d else " Nearly at the end."
+            text += f" About {_metres(d)} to the end." if d else " Nearly at the end."
         return text
 
     def _last_passed_label(self) -> str | None:
@@ -972,6 +1002,12 @@ def _round_s(secs: float) -> str:
         return f"{max(5, int(5 * round(secs / 5)))} seconds"
     minutes = int(round(secs / 60))
     return f"{minutes} minute{'s' if minutes != 1 else ''}"
+
+
+def _metres(d: float) -> str:
+    """A distance as it is said: "1 metre", "7 metres", "25 metres" (``_round_m``)."""
+    m = _round_m(d)
+    return f"{m} metre" if m == 1 else f"{m} metres"
 
 
 def _round_m(d: float) -> int:
