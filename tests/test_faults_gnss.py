@@ -11,12 +11,12 @@ import numpy as np
 import pynmea2
 import pytest
 
+from gnss_pty import Receiver, nmea, wait_for
 from intoer_app.capture.frame import GnssFix
 from intoer_app.gnss import GnssReader, NmeaDecoder
 from intoer_app.gnss.plausible import MAX_SPEED_MPS, POSITION_ERROR_M
 from intoer_app.nav.policy import CuePolicy, RouteFacts
 from intoer_app.route.store import RouteWriter, load_route
-from tests.test_live_gnss import Receiver, nmea, wait_for
 
 GOOD = nmea("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,")
 

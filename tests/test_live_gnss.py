@@ -4,24 +4,14 @@ unplugged-then-replugged receiver."""
 
 from __future__ import annotations
 
-import os
 import time
-import tty
 
 import pytest
 
+from gnss_pty import Receiver, nmea, wait_for
 from intoer_app.capture.frame import Frame
 from intoer_app.gnss import GnssCamera, GnssReader, LineAssembler, NmeaDecoder, decode_lines
 from intoer_app.gnss.reader import GNSS_BACK, GNSS_LOST
-
-
-def nmea(body: str) -> str:
-    """A sentence with its correct checksum (XOR of the body)."""
-    cs = 0
-    for ch in body:
-        cs ^= ord(ch)
-    return f"${body}*{cs:02X}"
-
 
 GGA = nmea("GPGGA,123519,4807.038,N,01131.000,E,1,08,0.9,545.4,M,46.9,M,,")
 # a few metres a second apart, as a walker moves (an impossible move is dropped: see
@@ -76,39 +66,6 @@ def test_line_assembler_joins_chunks_and_drops_runaway_noise():
     assert out == [GGA, RMC_VALID]
     assert asm.feed(b"x" * 300) == [] and asm.overflows == 1
     assert asm.feed(b"\n" + GGA.encode() + b"\n") == [GGA]
-
-
-class Receiver:
-    """A pty pair standing in for a USB GNSS receiver; ``path`` is a stable symlink the
-    way /dev/serial/by-id/... is, so the reader can reopen it after a replug."""
-
-    def __init__(self, link) -> None:
-        self.link = link
-        self.plug()
-
-    def plug(self) -> None:
-        self.master, self.slave = os.openpty()
-        tty.setraw(self.slave)
-        if self.link.is_symlink():
-            self.link.unlink()
-        self.link.symlink_to(os.ttyname(self.slave))
-
-    def unplug(self) -> None:
-        os.close(self.master)
-        os.close(self.slave)
-        self.link.unlink()
-
-    def write(self, text: str) -> None:
-        os.write(self.master, text.encode("latin-1"))
-
-
-def wait_for(cond, timeout=5.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.02)
-    return False
 
 
 def test_reader_over_real_pty_with_noise_split_lines_and_replug(tmp_path):
