@@ -1,8 +1,8 @@
 """Standing still, told by the camera's IMU (``Frame.motion``): the summary per frame
-(``capture/motion.py``), the OAK backend's accelerometer stream (a fake of depthai: no
-OAK is attached here), the session record of it, and the matcher holding a stop on a
-real walk (the shipped model, a SQLite route, real Gardens Point frames) where the view
-alone lets the position run on."""
+(``capture/motion.py``), the OAK and RealSense backends' accelerometer streams (fakes of
+depthai and pyrealsense2: neither camera is attached here), the session record of it,
+and the matcher holding a stop on a real walk (the shipped model, a SQLite route, real
+Gardens Point frames) where the view alone lets the position run on."""
 
 from __future__ import annotations
 
@@ -14,10 +14,12 @@ import numpy as np
 import pytest
 
 from conftest import dataset
-from test_live_fakes import FakeDai
+from test_live_fakes import FakeDai, FakeRs
 from intoer_app.capture.frame import Frame, Motion
 from intoer_app.capture.motion import MotionWindow
 from intoer_app.capture.oak import OakCamera
+from intoer_app.capture.realsense import RealSenseCamera
+from intoer_app.capture.reconnect import Backoff
 from intoer_app.capture.session import SessionWriter, load_session
 from intoer_app.match.params import FlowParams
 from intoer_app.match.standing import imu_standing
@@ -77,6 +79,71 @@ def test_an_oak_whose_imu_fails_streams_without_it(caplog):
     assert len(frames) == 15 and all(f.image is not None and f.motion is None for f in frames)
     assert dai.imu_nodes == 1 and dai.connects == 1
     assert "starting without the IMU" in caplog.text
+
+
+def _rs_frames(mode: str, n: int = 15, **kw) -> tuple[list[Frame], FakeRs]:
+    rs = FakeRs(imu=mode)
+    cam = RealSenseCamera("123", width=64, height=48, fps=10, rs_module=rs, **kw)
+    cam.open()
+    frames = [cam.read() for _ in range(n)]
+    cam.close()
+    return frames, rs
+
+
+def test_realsense_frames_carry_the_accelerometer_summary():
+    walking, rs = _rs_frames("walk", depth=True)
+    assert ("accel",) in rs.enabled and rs.serials == ["123", "123"]  # same device, own pipeline
+    last = walking[-1].motion
+    assert last.samples >= P.still_accel_samples and last.accel_std > P.still_accel_std
+    assert imu_standing(last, P.still_accel_std, P.still_accel_samples) is False
+    assert walking[-1].depth is not None
+    assert rs.motion_pipes == [] and rs.stops == rs.starts == 2  # close() stops both pipelines
+    standing, _ = _rs_frames("stand")
+    last = standing[-1].motion
+    assert last.samples >= P.still_accel_samples and last.accel_std < P.still_accel_std
+    assert imu_standing(last, P.still_accel_std, P.still_accel_samples) is True
+
+
+@pytest.mark.parametrize("mode", ["none", "fail"])
+def test_a_realsense_without_a_working_imu_streams_colour_once_warned(mode, caplog):
+    """"none": a D435 (no motion module, found from its sensors, no accelerometer asked
+    for); "fail": a D435i whose accelerometer stream will not start. Through a reconnect
+    it is neither retried nor warned about again."""
+    rs = FakeRs(imu=mode, scripts=[["ok", "ok", "timeout"]])
+    cam = RealSenseCamera(width=64, height=48, fps=10, rs_module=rs,
+                          backoff=Backoff(initial_s=0.001, max_s=0.002))
+    cam.open()
+    frames = [cam.read() for _ in range(6)]
+    cam.close()
+    assert cam.reconnects == 1 and len(frames) == 6
+    assert all(f.image.shape == (48, 64, 3) and f.motion is None for f in frames)
+    assert caplog.text.count("starting without the IMU") == 1
+    assert rs.enabled.count(("accel",)) == (mode == "fail")  # tried once, on the first start
+    assert rs.starts == 2 and rs.stops == 2 and rs.motion_pipes == []
+
+
+def test_a_realsense_asked_for_no_imu_starts_no_accelerometer(caplog):
+    frames, rs = _rs_frames("walk", imu=False)
+    assert all(f.motion is None for f in frames) and ("accel",) not in rs.enabled
+    assert rs.starts == 1 and "IMU" not in caplog.text
+
+
+def test_a_realsense_reconnect_starts_the_window_afresh():
+    """Readings from before the link was lost say nothing about the walker now: the first
+    frame after the reconnect sums up only what the new accelerometer stream gave."""
+    rs = FakeRs(imu="walk", scripts=[["ok"] * 15 + ["timeout"]])
+    cam = RealSenseCamera(width=64, height=48, fps=10, rs_module=rs,
+                          backoff=Backoff(initial_s=0.001, max_s=0.002))
+    cam.open()
+    before = [cam.read() for _ in range(15)]
+    after = [cam.read() for _ in range(15)]
+    live_motion_pipes = len(rs.motion_pipes)
+    cam.close()
+    assert cam.reconnects == 1 and live_motion_pipes == 1  # the old one was stopped
+    assert before[-1].motion.samples >= 60
+    per_frame = rs.ACCEL_HZ // 10 + 1
+    assert after[0].motion.samples <= per_frame  # one frame interval of new readings
+    assert after[-1].motion.samples >= 60 and after[-1].motion.accel_std > P.still_accel_std
 
 
 def test_sessions_keep_the_motion_and_read_older_ones(tmp_path):

@@ -227,28 +227,46 @@ class FakeDai:
 
 
 class FakeRs:
-    """A pyrealsense2-shaped module with the same kind of fault injection."""
+    """A pyrealsense2-shaped module with the same kind of fault injection, and a device
+    clock (ms) that a delivered colour frame moves on by one frame interval. ``imu``:
+    "none" (a D435: no motion module), "walk" (a D435i whose |a| swings 2 m/s^2 at 2 Hz),
+    "stand" (gravity and sensor noise only), "fail" (a D435i whose accelerometer stream
+    will not start). A pipeline started with a callback gets each accelerometer reading as
+    its own motion frame once the clock has passed it, i.e. while colour frames are
+    waited for, as librealsense's own thread delivers them."""
 
     class error(RuntimeError):
         pass
 
-    def __init__(self, *, connect_failures: int = 0, scripts: list[list[str]] | None = None) -> None:
+    ACCEL_HZ = 63  # a D435i's default accelerometer rate
+
+    def __init__(self, *, connect_failures: int = 0, scripts: list[list[str]] | None = None,
+                 imu: str = "none") -> None:
         self.connect_failures = connect_failures
         self.scripts = list(scripts or [])
+        self.imu = imu
         self.starts = 0
+        self.stops = 0
         self.enabled: list[tuple] = []
         self.serials: list[str] = []
+        self.motion_pipes: list = []  # started with the accelerometer and not stopped
+        self.clock_ms = 1000.0
+        self.rng = np.random.default_rng(0)
         fake = self
-        self.stream = types.SimpleNamespace(color="color", depth="depth")
+        self.stream = types.SimpleNamespace(color="color", depth="depth", accel="accel")
         self.format = types.SimpleNamespace(bgr8="bgr8", z16="z16")
         self.camera_info = types.SimpleNamespace(serial_number="serial", name="name")
 
         class config:
+            def __init__(self) -> None:
+                self.streams: list[tuple] = []
+
             def enable_device(self, serial):
                 fake.serials.append(serial)
 
             def enable_stream(self, *args):
                 fake.enabled.append(args)
+                self.streams.append(args)
 
         class _VF:
             def __init__(self, data, ts, n):
@@ -266,39 +284,110 @@ class FakeRs:
             def get_frame_number(self):
                 return self.n
 
+        class _MotionFrame:
+            def __init__(self, ts: float, a: tuple[float, float, float]) -> None:
+                self.ts, self.a = ts, a
+
+            def is_motion_frame(self):
+                return True
+
+            def as_motion_frame(self):
+                return self
+
+            def get_motion_data(self):
+                return types.SimpleNamespace(x=self.a[0], y=self.a[1], z=self.a[2])
+
+            def get_timestamp(self):
+                return self.ts
+
         class _FS:
-            def __init__(self, n, w, h):
-                self.n, self.w, self.h = n, w, h
+            def __init__(self, n, w, h, ts):
+                self.n, self.w, self.h, self.ts = n, w, h, ts
 
             def get_color_frame(self):
-                return _VF(np.full((self.h, self.w, 3), self.n, np.uint8), 1000.0 * self.n, self.n)
+                return _VF(np.full((self.h, self.w, 3), self.n, np.uint8), self.ts, self.n)
 
             def get_depth_frame(self):
-                return _VF(np.full((self.h, self.w), 1000, np.uint16), 1000.0 * self.n, self.n)
+                return _VF(np.full((self.h, self.w), 1000, np.uint16), self.ts, self.n)
+
+        class _Sensor:
+            def __init__(self, kind: str) -> None:
+                self.kind = kind
+
+            def is_motion_sensor(self):
+                return self.kind == "motion"
+
+            def get_depth_scale(self):
+                return 0.001
+
+        class _Device:
+            def get_info(self, key):
+                name = "Intel RealSense D435" + ("" if fake.imu == "none" else "I")
+                return {"serial": "123", "name": name}[key]
+
+            def query_sensors(self):
+                return [_Sensor(k) for k in ("stereo", "rgb", "motion")
+                        if k != "motion" or fake.imu != "none"]
+
+            def first_depth_sensor(self):
+                return _Sensor("stereo")
 
         class pipeline:
-            def start(self, cfg):
+            def __init__(self) -> None:
+                self.started = False
+                self.callback = None
+
+            def start(self, cfg, callback=None):
                 if fake.connect_failures > 0:
                     fake.connect_failures -= 1
                     raise RuntimeError("No device connected")
+                kinds = [s[0] for s in cfg.streams]
+                if "accel" in kinds and fake.imu == "none":
+                    raise RuntimeError("Couldn't resolve requests")
+                if "accel" in kinds and fake.imu == "fail":
+                    raise RuntimeError("Motion Module failure")
                 fake.starts += 1
+                self.started, self.callback = True, callback
+                if "accel" in kinds:
+                    self.t_ms = fake.clock_ms
+                    fake.motion_pipes.append(self)
+                    accel = types.SimpleNamespace(fps=lambda: fake.ACCEL_HZ)
+                    return types.SimpleNamespace(get_device=_Device,
+                                                 get_stream=lambda stream, index=-1: accel)
+                color = next(s for s in cfg.streams if s[0] == "color")
+                self.size, self.period_ms = (color[1], color[2]), 1000.0 / color[4]
                 self.actions = fake.scripts.pop(0) if fake.scripts else []
                 self.n = 0
-                w, h = fake.enabled[-1][1], fake.enabled[-1][2]
-                self.size = (w, h)
-                dev = types.SimpleNamespace(first_depth_sensor=lambda: types.SimpleNamespace(
-                    get_depth_scale=lambda: 0.001))
-                return types.SimpleNamespace(get_device=lambda: dev)
+                return types.SimpleNamespace(get_device=_Device)
 
             def wait_for_frames(self, timeout_ms):
+                if self.callback is not None:
+                    raise RuntimeError("wait_for_frames cannot be called if a callback was provided")
                 action = self.actions.pop(0) if self.actions else "ok"
                 if action == "timeout":
                     raise RuntimeError("Frame didn't arrive within 3000")
+                fake.clock_ms += self.period_ms
+                for motion in list(fake.motion_pipes):
+                    motion._deliver_until(fake.clock_ms)
                 self.n += 1
-                return _FS(self.n, *self.size)
+                return _FS(self.n, *self.size, fake.clock_ms)
+
+            def _deliver_until(self, now_ms: float) -> None:
+                step = 1000.0 / fake.ACCEL_HZ
+                while self.t_ms + step <= now_ms:
+                    self.t_ms += step
+                    t = self.t_ms / 1000.0
+                    swing = 2.0 * np.sin(2 * np.pi * 2.0 * t) if fake.imu == "walk" else 0.0
+                    a = (0.1, 0.2, 9.8 + swing + fake.rng.normal(0.0, 0.02))
+                    self.callback(_MotionFrame(self.t_ms, a))
 
             def stop(self):
-                pass
+                if not self.started:
+                    raise RuntimeError("stop() cannot be called before start()")
+                self.started = False
+                fake.stops += 1
+                if self in fake.motion_pipes:
+                    fake.motion_pipes.remove(self)
 
         class align:
             def __init__(self, to):
