@@ -92,12 +92,12 @@ def _rs_frames(mode: str, n: int = 15, **kw) -> tuple[list[Frame], FakeRs]:
 
 def test_realsense_frames_carry_the_accelerometer_summary():
     walking, rs = _rs_frames("walk", depth=True)
-    assert ("accel",) in rs.enabled and rs.serials == ["123", "123"]  # same device, own pipeline
+    assert ("accel",) in rs.enabled and rs.starts == 1  # one pipeline carries colour and the IMU
     last = walking[-1].motion
     assert last.samples >= P.still_accel_samples and last.accel_std > P.still_accel_std
     assert imu_standing(last, P.still_accel_std, P.still_accel_samples) is False
     assert walking[-1].depth is not None
-    assert rs.motion_pipes == [] and rs.stops == rs.starts == 2  # close() stops both pipelines
+    assert rs.streaming is None and rs.stops == 1
     standing, _ = _rs_frames("stand")
     last = standing[-1].motion
     assert last.samples >= P.still_accel_samples and last.accel_std < P.still_accel_std
@@ -107,8 +107,8 @@ def test_realsense_frames_carry_the_accelerometer_summary():
 @pytest.mark.parametrize("mode", ["none", "fail"])
 def test_a_realsense_without_a_working_imu_streams_colour_once_warned(mode, caplog):
     """"none": a D435 (no motion module, found from its sensors, no accelerometer asked
-    for); "fail": a D435i whose accelerometer stream will not start. Through a reconnect
-    it is neither retried nor warned about again."""
+    for); "fail": a D435i whose accelerometer stream will not start (colour is then
+    started alone). Through a reconnect it is neither retried nor warned about again."""
     rs = FakeRs(imu=mode, scripts=[["ok", "ok", "timeout"]])
     cam = RealSenseCamera(width=64, height=48, fps=10, rs_module=rs,
                           backoff=Backoff(initial_s=0.001, max_s=0.002))
@@ -119,7 +119,7 @@ def test_a_realsense_without_a_working_imu_streams_colour_once_warned(mode, capl
     assert all(f.image.shape == (48, 64, 3) and f.motion is None for f in frames)
     assert caplog.text.count("starting without the IMU") == 1
     assert rs.enabled.count(("accel",)) == (mode == "fail")  # tried once, on the first start
-    assert rs.starts == 2 and rs.stops == 2 and rs.motion_pipes == []
+    assert rs.starts == 2 and rs.stops == 2 and rs.streaming is None
 
 
 def test_a_realsense_asked_for_no_imu_starts_no_accelerometer(caplog):
@@ -137,9 +137,8 @@ def test_a_realsense_reconnect_starts_the_window_afresh():
     cam.open()
     before = [cam.read() for _ in range(15)]
     after = [cam.read() for _ in range(15)]
-    live_motion_pipes = len(rs.motion_pipes)
     cam.close()
-    assert cam.reconnects == 1 and live_motion_pipes == 1  # the old one was stopped
+    assert cam.reconnects == 1 and rs.starts == 2 and rs.stops == 2  # the old one was stopped
     assert before[-1].motion.samples >= 60
     per_frame = rs.ACCEL_HZ // 10 + 1
     assert after[0].motion.samples <= per_frame  # one frame interval of new readings

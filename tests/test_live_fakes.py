@@ -231,9 +231,11 @@ class FakeRs:
     clock (ms) that a delivered colour frame moves on by one frame interval. ``imu``:
     "none" (a D435: no motion module), "walk" (a D435i whose |a| swings 2 m/s^2 at 2 Hz),
     "stand" (gravity and sensor noise only), "fail" (a D435i whose accelerometer stream
-    will not start). A pipeline started with a callback gets each accelerometer reading as
-    its own motion frame once the clock has passed it, i.e. while colour frames are
-    waited for, as librealsense's own thread delivers them."""
+    will not start). A pipeline started with a callback (colour and the accelerometer)
+    hands it each accelerometer reading as its own motion frame and each colour frameset
+    once the device clock has passed them; where librealsense's own thread does that as
+    the device streams, the fake does it when its ``frame_queue`` is waited on, so a
+    walk through it is the same every run."""
 
     class error(RuntimeError):
         pass
@@ -249,7 +251,7 @@ class FakeRs:
         self.stops = 0
         self.enabled: list[tuple] = []
         self.serials: list[str] = []
-        self.motion_pipes: list = []  # started with the accelerometer and not stopped
+        self.streaming = None  # the pipeline started with a callback, until it is stopped
         self.clock_ms = 1000.0
         self.rng = np.random.default_rng(0)
         fake = self
@@ -304,6 +306,12 @@ class FakeRs:
             def __init__(self, n, w, h, ts):
                 self.n, self.w, self.h, self.ts = n, w, h, ts
 
+            def is_motion_frame(self):
+                return False
+
+            def as_frameset(self):
+                return self
+
             def get_color_frame(self):
                 return _VF(np.full((self.h, self.w, 3), self.n, np.uint8), self.ts, self.n)
 
@@ -332,6 +340,20 @@ class FakeRs:
             def first_depth_sensor(self):
                 return _Sensor("stereo")
 
+        class frame_queue:
+            def __init__(self, capacity=1, keep_frames=False):
+                self.capacity, self.frames = capacity, []
+
+            def enqueue(self, frame):
+                self.frames = (self.frames + [frame])[-self.capacity:]
+
+            def wait_for_frame(self, timeout_ms=5000):
+                if not self.frames and fake.streaming is not None:
+                    fake.streaming._stream_one()
+                if not self.frames:
+                    raise RuntimeError("Frame did not arrive in time!")
+                return self.frames.pop(0)
+
         class pipeline:
             def __init__(self) -> None:
                 self.started = False
@@ -348,46 +370,53 @@ class FakeRs:
                     raise RuntimeError("Motion Module failure")
                 fake.starts += 1
                 self.started, self.callback = True, callback
-                if "accel" in kinds:
-                    self.t_ms = fake.clock_ms
-                    fake.motion_pipes.append(self)
-                    accel = types.SimpleNamespace(fps=lambda: fake.ACCEL_HZ)
-                    return types.SimpleNamespace(get_device=_Device,
-                                                 get_stream=lambda stream, index=-1: accel)
+                self.accel = "accel" in kinds
+                self.t_ms = fake.clock_ms
                 color = next(s for s in cfg.streams if s[0] == "color")
                 self.size, self.period_ms = (color[1], color[2]), 1000.0 / color[4]
                 self.actions = fake.scripts.pop(0) if fake.scripts else []
                 self.n = 0
-                return types.SimpleNamespace(get_device=_Device)
+                if callback is not None:
+                    fake.streaming = self
+                accel = types.SimpleNamespace(fps=lambda: fake.ACCEL_HZ)
+                return types.SimpleNamespace(get_device=_Device, get_stream=lambda stream, index=-1: accel)
 
             def wait_for_frames(self, timeout_ms):
                 if self.callback is not None:
                     raise RuntimeError("wait_for_frames cannot be called if a callback was provided")
+                return self._next()
+
+            def _next(self):
                 action = self.actions.pop(0) if self.actions else "ok"
                 if action == "timeout":
                     raise RuntimeError("Frame didn't arrive within 3000")
                 fake.clock_ms += self.period_ms
-                for motion in list(fake.motion_pipes):
-                    motion._deliver_until(fake.clock_ms)
                 self.n += 1
                 return _FS(self.n, *self.size, fake.clock_ms)
 
-            def _deliver_until(self, now_ms: float) -> None:
+            def _stream_one(self) -> None:
+                """What the device sends up to its next colour frame, through the callback."""
+                action = self.actions[0] if self.actions else "ok"
+                if action == "timeout":
+                    self.actions.pop(0)
+                    return  # nothing arrives: the frame queue's wait times out
+                frame = self._next()
                 step = 1000.0 / fake.ACCEL_HZ
-                while self.t_ms + step <= now_ms:
+                while self.accel and self.t_ms + step <= fake.clock_ms:
                     self.t_ms += step
                     t = self.t_ms / 1000.0
                     swing = 2.0 * np.sin(2 * np.pi * 2.0 * t) if fake.imu == "walk" else 0.0
                     a = (0.1, 0.2, 9.8 + swing + fake.rng.normal(0.0, 0.02))
                     self.callback(_MotionFrame(self.t_ms, a))
+                self.callback(frame)
 
             def stop(self):
                 if not self.started:
                     raise RuntimeError("stop() cannot be called before start()")
                 self.started = False
                 fake.stops += 1
-                if self in fake.motion_pipes:
-                    fake.motion_pipes.remove(self)
+                if fake.streaming is self:
+                    fake.streaming = None
 
         class align:
             def __init__(self, to):
@@ -398,6 +427,8 @@ class FakeRs:
 
         class context:
             def query_devices(self):
-                return [types.SimpleNamespace(get_info=lambda k: {"serial": "123", "name": "D435"}[k])]
+                return [types.SimpleNamespace(get_info=lambda k: {"serial": "123", "name": "D435"}[k],
+                                              query_sensors=_Device().query_sensors)]
 
         self.config, self.pipeline, self.align, self.context = config, pipeline, align, context
+        self.frame_queue = frame_queue

@@ -6,15 +6,16 @@ Depth is aligned to colour with ``rs.align`` and converted to millimetres.
 
 With ``imu=True`` (the default) a D435i/D455 also streams its accelerometer, and each
 frame carries the last second's summary (``Frame.motion``, ``capture/motion.py``), as
-the OAK backend does. The accelerometer runs in a second ``rs.pipeline`` on the same
-device, started with a callback: librealsense never syncs motion streams with colour,
-and a pipeline's output queue holds one frameset, so ``wait_for_frames`` or
-``poll_for_frames`` would hand over one reading per colour frame (10 a second, too few
-for a verdict) and drop the rest; the callback sees every reading (63-250 a second).
-Motion and colour timestamps share the device's clock domain (global time, ms); were
-they ever apart, the window would hold no reading at a frame's time and give no
-summary, so the view decides. A device without a motion module (D415, D435) or whose
-motion stream fails to start streams colour without it, once warned.
+the OAK backend does. One pipeline carries both, started with a callback (librealsense's
+own advice, its ``rs-callback`` example: a second pipeline on the same D435i fails to
+resolve or starves one of the two, librealsense issues 6404, 6370, 5628). The pipeline
+never syncs motion with colour, so the callback gets every accelerometer reading as its
+own frame (63-250 a second) and the colour framesets apart; those go through the SDK's
+``frame_queue`` (which keeps them past the callback and drops the oldest when full) to
+``_grab``. Motion and colour timestamps share the device's clock domain (global time,
+ms); were they ever apart, the window would hold no reading at a frame's time and give
+no summary, so the view decides. A device without a motion module (D415, D435) or whose
+accelerometer fails to start streams colour without it, once warned.
 """
 
 from __future__ import annotations
@@ -34,8 +35,10 @@ log = logging.getLogger(__name__)
 
 INSTALL_HINT = "pip install 'intoer_app[realsense]'"
 LINK_ERROR_MARKERS = ("didn't arrive", "no device connected", "disconnected", "device_lost",
-                      "failed to set power state", "usb", "xioctl", "frame didn't arrive")
+                      "failed to set power state", "usb", "xioctl", "frame didn't arrive",
+                      "did not arrive")  # the last: a frame queue's timeout
 ACCEL_BUFFER = 1024  # readings between two grabs: 4 s at 250 Hz, so a slow frame loses none
+FRAME_QUEUE = 2  # colour framesets held for _grab: the newest, and one being taken
 
 
 def import_pyrealsense2() -> Any:
@@ -60,14 +63,13 @@ class RealSenseCamera(LiveCamera):
         self.name = f"realsense:{self.serial}" if self.serial else "realsense"
         self._rs = rs_module
         self._pipe = None
-        self._motion_pipe = None
+        self._frames = None  # the callback's colour framesets (with the IMU), else None
         self._accel: deque[tuple[float, float, float, float]] = deque(maxlen=ACCEL_BUFFER)
         self._motion = MotionWindow()
         self._align = None
         self._depth_mm_per_unit = 1.0
 
-    def _connect(self) -> None:
-        rs = self._rs = self._rs or import_pyrealsense2()
+    def _config(self, rs: Any, accel: bool) -> Any:
         config = rs.config()
         if self.serial:
             config.enable_device(self.serial)
@@ -75,39 +77,45 @@ class RealSenseCamera(LiveCamera):
         config.enable_stream(rs.stream.color, self.width, self.height, rs.format.bgr8, fps)
         if self.want_depth:
             config.enable_stream(rs.stream.depth, self.width, self.height, rs.format.z16, fps)
-        pipe = rs.pipeline()
-        profile = pipe.start(config)
+        if accel:  # its rate left to the device: 63/250 Hz on a D435i, 100/200 on a D455
+            config.enable_stream(rs.stream.accel)
+        return config
+
+    def _connect(self) -> None:
+        rs = self._rs = self._rs or import_pyrealsense2()
+        if self.want_imu and not self._has_motion_module(rs):
+            self._without_imu("this camera has none")
+        pipe, profile = rs.pipeline(), None
+        if self.want_imu:
+            frames, readings = rs.frame_queue(FRAME_QUEUE, keep_frames=True), deque(maxlen=ACCEL_BUFFER)
+            try:
+                profile = pipe.start(self._config(rs, True), _sorter(frames, readings))
+                self._frames, self._accel = frames, readings
+            except Exception as exc:
+                if self._is_link_error(exc):
+                    raise
+                self._without_imu(str(exc))
+        if profile is None:
+            self._frames = None
+            profile = pipe.start(self._config(rs, False))
         self._pipe = pipe
-        device = profile.get_device()
         if self.want_depth:
-            scale = device.first_depth_sensor().get_depth_scale()  # m per unit
+            scale = profile.get_device().first_depth_sensor().get_depth_scale()  # m per unit
             self._depth_mm_per_unit = float(scale) * 1000.0
             self._align = rs.align(rs.stream.color)
-        accel_hz = self._start_accel(device) if self.want_imu else None
         self._motion = MotionWindow()
-        log.info("%s: streaming %dx%d @ %d fps%s%s", self.name, self.width, self.height, fps,
-                 " + aligned depth" if self.want_depth else "",
+        accel_hz = int(profile.get_stream(rs.stream.accel).fps()) if self._frames is not None else None
+        log.info("%s: streaming %dx%d @ %d fps%s%s", self.name, self.width, self.height,
+                 int(round(self.fps)), " + aligned depth" if self.want_depth else "",
                  f" + IMU at {accel_hz} Hz" if accel_hz else "")
 
-    def _start_accel(self, device) -> int | None:
-        """The accelerometer in its own pipeline (its rate left to the device: 63/250 Hz
-        on a D435i, 100/200 on a D455); None, once warned, where there is none."""
-        rs = self._rs
-        if not any(s.is_motion_sensor() for s in device.query_sensors()):
-            return self._without_imu(f"this {device.get_info(rs.camera_info.name)} has none")
-        config = rs.config()
-        config.enable_device(self.serial or device.get_info(rs.camera_info.serial_number))
-        config.enable_stream(rs.stream.accel)
-        readings: deque[tuple[float, float, float, float]] = deque(maxlen=ACCEL_BUFFER)
-        pipe = rs.pipeline()
-        try:
-            profile = pipe.start(config, _accel_sink(readings))
-        except Exception as exc:
-            if self._is_link_error(exc):
-                raise
-            return self._without_imu(str(exc))
-        self._motion_pipe, self._accel = pipe, readings
-        return int(profile.get_stream(rs.stream.accel).fps())
+    def _has_motion_module(self, rs: Any) -> bool:
+        """Does the camera to be opened have an IMU? (True when it is not listed yet:
+        starting then tells.)"""
+        for dev in rs.context().query_devices():
+            if self.serial is None or str(dev.get_info(rs.camera_info.serial_number)) == self.serial:
+                return any(s.is_motion_sensor() for s in dev.query_sensors())
+        return True
 
     def _without_imu(self, why: str) -> None:
         log.warning("%s: starting without the IMU (%s); standing is judged from the view",
@@ -115,7 +123,11 @@ class RealSenseCamera(LiveCamera):
         self.want_imu = False
 
     def _grab(self) -> Frame | None:
-        frames = self._pipe.wait_for_frames(int(self.read_timeout_s * 1000))
+        timeout_ms = int(self.read_timeout_s * 1000)
+        if self._frames is None:
+            frames = self._pipe.wait_for_frames(timeout_ms)
+        else:
+            frames = self._frames.wait_for_frame(timeout_ms).as_frameset()
         if self._align is not None:
             frames = self._align.process(frames)
         color = frames.get_color_frame()
@@ -130,21 +142,16 @@ class RealSenseCamera(LiveCamera):
             if depth:
                 raw = np.asanyarray(depth.get_data()).astype(np.float32) * self._depth_mm_per_unit
                 frame.depth = np.clip(raw, 0, 65535).astype(np.uint16)
-        if self._motion_pipe is not None:
+        if self._frames is not None:
             while self._accel:  # the callback only appends, this thread only takes
                 self._motion.add(*self._accel.popleft())
             frame.motion = self._motion.at(ts)
         return frame
 
     def _disconnect(self) -> None:
-        pipe, motion_pipe = self._pipe, self._motion_pipe
-        self._pipe = self._motion_pipe = self._align = None
-        try:
-            if motion_pipe is not None:
-                motion_pipe.stop()
-        finally:
-            if pipe is not None:
-                pipe.stop()
+        pipe, self._pipe, self._align, self._frames = self._pipe, None, None, None
+        if pipe is not None:
+            pipe.stop()
 
     def _is_link_error(self, exc: BaseException) -> bool:
         rs_error = getattr(self._rs, "error", None)
@@ -154,14 +161,17 @@ class RealSenseCamera(LiveCamera):
                                                       for m in LINK_ERROR_MARKERS)
 
 
-def _accel_sink(readings: deque) -> Callable[[Any], None]:
-    """The motion pipeline's callback, on librealsense's thread: each reading copied out
-    at once (frames belong to the SDK's pool) as (seconds, x, y, z in m/s^2). Each
-    connection has its own deque, so a late reading of a stopped pipeline goes nowhere."""
+def _sorter(frames: Any, readings: deque) -> Callable[[Any], None]:
+    """The pipeline's callback, on librealsense's thread: an accelerometer reading is
+    copied out at once (frames belong to the SDK's pool) as (seconds, x, y, z in m/s^2);
+    a colour frameset goes to the frame queue. Each connection has its own queue and
+    deque, so a late frame of a stopped pipeline goes nowhere."""
     def on_frame(frame) -> None:
         if frame.is_motion_frame():
             a = frame.as_motion_frame().get_motion_data()
             readings.append((frame.get_timestamp() / 1000.0, a.x, a.y, a.z))
+        else:
+            frames.enqueue(frame)
     return on_frame
 
 
