@@ -81,8 +81,9 @@ def test_an_oak_whose_imu_fails_streams_without_it(caplog):
     assert "starting without the IMU" in caplog.text
 
 
-def _rs_frames(mode: str, n: int = 15, **kw) -> tuple[list[Frame], FakeRs]:
+def _rs_frames(mode: str, n: int = 15, bare: bool = False, **kw) -> tuple[list[Frame], FakeRs]:
     rs = FakeRs(imu=mode)
+    rs.bare_colour = bare
     cam = RealSenseCamera("123", width=64, height=48, fps=10, rs_module=rs, **kw)
     cam.open()
     frames = [cam.read() for _ in range(n)]
@@ -98,7 +99,8 @@ def test_realsense_frames_carry_the_accelerometer_summary():
     assert imu_standing(last, P.still_accel_std, P.still_accel_samples) is False
     assert walking[-1].depth is not None
     assert rs.streaming is None and rs.stops == 1
-    standing, _ = _rs_frames("stand")
+    standing, _ = _rs_frames("stand", bare=True)  # colour alone may come as a lone frame
+    assert [f.image[0, 0, 0] for f in standing] == list(range(1, 16)) and standing[0].depth is None
     last = standing[-1].motion
     assert last.samples >= P.still_accel_samples and last.accel_std < P.still_accel_std
     assert imu_standing(last, P.still_accel_std, P.still_accel_samples) is True

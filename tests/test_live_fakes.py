@@ -252,6 +252,7 @@ class FakeRs:
         self.enabled: list[tuple] = []
         self.serials: list[str] = []
         self.streaming = None  # the pipeline started with a callback, until it is stopped
+        self.bare_colour = False  # colour alone handed to the callback as a frame, not a frameset
         self.clock_ms = 1000.0
         self.rng = np.random.default_rng(0)
         fake = self
@@ -309,8 +310,14 @@ class FakeRs:
             def is_motion_frame(self):
                 return False
 
+            def is_frameset(self):
+                return not fake.bare_colour
+
             def as_frameset(self):
                 return self
+
+            def as_video_frame(self):
+                return self.get_color_frame()
 
             def get_color_frame(self):
                 return _VF(np.full((self.h, self.w, 3), self.n, np.uint8), self.ts, self.n)

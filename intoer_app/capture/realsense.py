@@ -126,8 +126,9 @@ class RealSenseCamera(LiveCamera):
         timeout_ms = int(self.read_timeout_s * 1000)
         if self._frames is None:
             frames = self._pipe.wait_for_frames(timeout_ms)
-        else:
-            frames = self._frames.wait_for_frame(timeout_ms).as_frameset()
+        else:  # a frameset (colour with depth is synced into one); colour alone may come bare
+            got = self._frames.wait_for_frame(timeout_ms)
+            frames = got.as_frameset() if got.is_frameset() else _Bare(got)
         if self._align is not None:
             frames = self._align.process(frames)
         color = frames.get_color_frame()
@@ -159,6 +160,19 @@ class RealSenseCamera(LiveCamera):
             return True
         return isinstance(exc, RuntimeError) and any(m in str(exc).lower()
                                                       for m in LINK_ERROR_MARKERS)
+
+
+class _Bare:
+    """A lone colour frame read as the frameset ``_grab`` expects."""
+
+    def __init__(self, frame: Any) -> None:
+        self._frame = frame
+
+    def get_color_frame(self) -> Any:
+        return self._frame.as_video_frame()
+
+    def get_depth_frame(self) -> None:
+        return None
 
 
 def _sorter(frames: Any, readings: deque) -> Callable[[Any], None]:
