@@ -268,6 +268,15 @@ def test_route_facts_from_gnss_route_and_bad_input():
                                      codes=np.zeros((n, 4), np.uint8),
                                      timestamps=np.arange(n) * 0.5), frame_spacing_m=0.8)
     assert f2.distance_m(0, 10) == pytest.approx(8.0)
+    # a receiver that held one fix (indoors, or lying still) gives no length, not "1 metre"
+    still = [GnssFix(48.0 + 1e-9 * (i % 2), 11.0) for i in range(n)]
+    held = RouteFacts.from_route(Route(name="r", manifest_sha256="x", codes=np.zeros((n, 4), np.uint8),
+                                       timestamps=np.arange(n) * 0.5, gnss=still))
+    assert held.length_m is None and held.distance_m(0, 10) is None
+    start = CuePolicy(held, PolicySettings()).start(0.0)[0].text
+    assert "metre" not in start, start
+    moved = RouteFacts.from_route(route, frame_spacing_m=None)
+    assert "about 50 metres" in CuePolicy(moved, PolicySettings()).start(0.0)[0].text
     with pytest.raises(RouteFileError, match="landmark 'gate' at frame 70"):
         RouteFacts(name="r", n_frames=n, landmarks=(Landmark(70, "gate", "gate"),))
     with pytest.raises(ConfigError, match="verbosity"):

@@ -332,12 +332,20 @@ class RouteFacts:
         return None if self.cum_dist_m is None else float(self.cum_dist_m[-1])
 
 
+# Fixes that moved less than this over the whole route say nothing about its length: a
+# receiver indoors (holding its last fix) or lying still while the route was recorded
+# gives a few centimetres of rounding, which was said as "about 1 metre" with every
+# distance cue "in about 1 metre". Two consumer fixes' error apart (5 m each).
+GNSS_MOVED_M = 10.0
+
+
 def gnss_cumulative_m(gnss, n_frames: int, smooth: int = 5) -> tuple[float, ...] | None:
     """Cumulative walked distance per frame from per-frame fixes (None entries allowed).
 
     Fixes are smoothed with a centred moving average of ``smooth`` fixes first, because
     GNSS jitter while standing would otherwise add metres that were never walked.
     Frames without a fix get their distance interpolated between neighbouring fixes.
+    None with fewer than two fixes, or fixes that moved less than ``GNSS_MOVED_M``.
     """
     have = [(i, f) for i, f in enumerate(gnss[:n_frames]) if f is not None]
     if len(have) < 2:
@@ -352,7 +360,7 @@ def gnss_cumulative_m(gnss, n_frames: int, smooth: int = 5) -> tuple[float, ...]
     a = np.sin(dphi / 2) ** 2 + np.cos(p1) * np.cos(p2) * np.sin(dlmb / 2) ** 2
     steps = 2 * r * np.arcsin(np.sqrt(np.clip(a, 0.0, 1.0)))
     cum_at_fix = np.concatenate([[0.0], np.cumsum(steps)])
-    if cum_at_fix[-1] <= 0:
+    if cum_at_fix[-1] < GNSS_MOVED_M:
         return None
     idx = np.array([i for i, _ in have], dtype=float)
     return tuple(float(x) for x in np.interp(np.arange(n_frames), idx, cum_at_fix))
