@@ -201,7 +201,10 @@ class FlowParams:
         leaving or rejoining the route takes a few frames of evidence, not one odd frame.
         0.3 since the pace hypotheses came in (0.2 before; docs/accuracy_history.md, matcher
         versions, no figure for the change); a lower one was worse everywhere with the
-        sliding window (docs/accuracy_history.md, history). Not tuned further.
+        sliding window (docs/accuracy_history.md, history). Swept with the streaming
+        matcher on the tuning set on 2026-12-15 (docs/honest_walks.md): 0.15 lifted the
+        varying pace 0.508 -> 0.667 but lowered 12 of the 17 day walks' F1 (mean 0.913 ->
+        0.882), 0.5 gave 0.901; kept.
     ``f``: units of flow (the paper uses 1; 1 gives a single path).
     ``window``: query frames after the first fix during which the entry prior stays
         (``route_entry``). 30: the sliding window's W (study (d): its best mean F1,
