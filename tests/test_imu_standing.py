@@ -106,11 +106,13 @@ def test_realsense_frames_carry_the_accelerometer_summary():
     assert imu_standing(last, P.still_accel_std, P.still_accel_samples) is True
 
 
-@pytest.mark.parametrize("mode", ["none", "fail"])
+@pytest.mark.parametrize("mode", ["none", "fail", "usb"])
 def test_a_realsense_without_a_working_imu_streams_colour_once_warned(mode, caplog):
     """"none": a D435 (no motion module, found from its sensors, no accelerometer asked
     for); "fail": a D435i whose accelerometer stream will not start (colour is then
-    started alone). Through a reconnect it is neither retried nor warned about again."""
+    started alone); "usb": the same with an error that reads like a lost link (colour
+    alone starts, so the link is there). Through a reconnect it is neither retried nor
+    warned about again."""
     rs = FakeRs(imu=mode, scripts=[["ok", "ok", "timeout"]])
     cam = RealSenseCamera(width=64, height=48, fps=10, rs_module=rs,
                           backoff=Backoff(initial_s=0.001, max_s=0.002))
@@ -120,7 +122,7 @@ def test_a_realsense_without_a_working_imu_streams_colour_once_warned(mode, capl
     assert cam.reconnects == 1 and len(frames) == 6
     assert all(f.image.shape == (48, 64, 3) and f.motion is None for f in frames)
     assert caplog.text.count("starting without the IMU") == 1
-    assert rs.enabled.count(("accel",)) == (mode == "fail")  # tried once, on the first start
+    assert rs.enabled.count(("accel",)) == (mode != "none")  # tried once, on the first start
     assert rs.starts == 2 and rs.stops == 2 and rs.streaming is None
 
 
@@ -237,3 +239,20 @@ def test_a_standing_walker_whose_view_is_blocked_is_not_told_off_route():
     assert off(walk(True, PolicySettings(imu_hold_s=5))), "the hold is bounded"
     assert answer(camera_alone) == "Off route." and answer(held) != "Off route.", held
     assert [k for _, k, _ in held].count(CueKind.LANDMARK_REACHED) == 1, held
+
+
+def test_a_realsense_that_is_gone_is_not_taken_for_one_without_an_imu(caplog):
+    """The link lost: the start with the accelerometer fails, and so does colour alone.
+    That is a lost camera, not a missing IMU: the reconnect tries both again, and the
+    IMU is back with the camera, without a warning."""
+    rs = FakeRs(imu="walk", scripts=[["ok", "timeout"]])
+    cam = RealSenseCamera(width=64, height=48, fps=10, rs_module=rs,
+                          backoff=Backoff(initial_s=0.001, max_s=0.002))
+    cam.open()
+    first = cam.read()
+    rs.connect_failures = 2  # the next connection attempt: both starts refused
+    after = [cam.read() for _ in range(12)]
+    cam.close()
+    assert first.motion is not None and cam.reconnects == 1
+    assert after[-1].motion is not None and after[-1].motion.accel_std > P.still_accel_std
+    assert "starting without the IMU" not in caplog.text

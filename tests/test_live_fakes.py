@@ -231,7 +231,8 @@ class FakeRs:
     clock (ms) that a delivered colour frame moves on by one frame interval. ``imu``:
     "none" (a D435: no motion module), "walk" (a D435i whose |a| swings 2 m/s^2 at 2 Hz),
     "stand" (gravity and sensor noise only), "fail" (a D435i whose accelerometer stream
-    will not start). A pipeline started with a callback (colour and the accelerometer)
+    will not start), "usb" (the same, with an error that reads like a lost link, as a
+    D435i on a USB 2 port may give). A pipeline started with a callback (colour and the accelerometer)
     hands it each accelerometer reading as its own motion frame and each colour frameset
     once the device clock has passed them; where librealsense's own thread does that as
     the device streams, the fake does it when its ``frame_queue`` is waited on, so a
@@ -375,6 +376,8 @@ class FakeRs:
                     raise RuntimeError("Couldn't resolve requests")
                 if "accel" in kinds and fake.imu == "fail":
                     raise RuntimeError("Motion Module failure")
+                if "accel" in kinds and fake.imu == "usb":
+                    raise RuntimeError("failed to set power state")
                 fake.starts += 1
                 self.started, self.callback = True, callback
                 self.accel = "accel" in kinds

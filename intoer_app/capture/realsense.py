@@ -85,19 +85,23 @@ class RealSenseCamera(LiveCamera):
         rs = self._rs = self._rs or import_pyrealsense2()
         if self.want_imu and not self._has_motion_module(rs):
             self._without_imu("this camera has none")
-        pipe, profile = rs.pipeline(), None
+        pipe, profile, imu_error = rs.pipeline(), None, None
         if self.want_imu:
             frames, readings = rs.frame_queue(FRAME_QUEUE, keep_frames=True), deque(maxlen=ACCEL_BUFFER)
             try:
                 profile = pipe.start(self._config(rs, True), _sorter(frames, readings))
                 self._frames, self._accel = frames, readings
-            except Exception as exc:
-                if self._is_link_error(exc):
-                    raise
-                self._without_imu(str(exc))
+            except Exception as exc:  # noqa: BLE001 - colour alone decides, below
+                imu_error = exc
         if profile is None:
+            # Colour alone: the IMU is a help, the camera is the product. A D435i on a
+            # USB 2 link may fail to start with its accelerometer with an error that reads
+            # like a lost link; if colour alone fails too, the link is lost: raised, and
+            # the next connection tries the IMU again.
             self._frames = None
             profile = pipe.start(self._config(rs, False))
+            if imu_error is not None:
+                self._without_imu(str(imu_error))
         self._pipe = pipe
         if self.want_depth:
             scale = profile.get_device().first_depth_sensor().get_depth_scale()  # m per unit
