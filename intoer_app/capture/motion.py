@@ -11,13 +11,22 @@ matcher's (``match/standing.py``), so a replayed session decides as the live wal
 
 from __future__ import annotations
 
+import logging
 import math
 import statistics
 from collections import deque
 
 from intoer_app.capture.frame import Motion
 
+log = logging.getLogger(__name__)
+
 WINDOW_S = 1.0  # about two steps of a walker: one second of readings per summary
+
+
+def warn_without_imu(camera: str, why: object) -> None:
+    """The one line a camera logs when it streams on without its IMU (the OAK-D's and
+    the RealSense's alike)."""
+    log.warning("%s: starting without the IMU (%s); standing is judged from the view", camera, why)
 
 
 class MotionWindow:

@@ -21,7 +21,7 @@ from datetime import timedelta
 from typing import Any
 
 from intoer_app.capture.frame import Frame
-from intoer_app.capture.motion import MotionWindow
+from intoer_app.capture.motion import MotionWindow, warn_without_imu
 from intoer_app.capture.reconnect import Backoff, LinkLost, LiveCamera
 from intoer_app.errors import CameraLibraryMissing
 
@@ -102,8 +102,7 @@ class OakCamera(LiveCamera):
         except Exception as exc:
             if not self.want_imu or self._is_link_error(exc):
                 raise
-            log.warning("%s: starting without the IMU (%s); standing is judged from the view",
-                        self.name, exc)
+            warn_without_imu(self.name, exc)
             self.want_imu = False
             try:
                 self._disconnect()  # the pipeline that did not start

@@ -27,7 +27,7 @@ from typing import Any, Callable
 import numpy as np
 
 from intoer_app.capture.frame import Frame
-from intoer_app.capture.motion import MotionWindow
+from intoer_app.capture.motion import MotionWindow, warn_without_imu
 from intoer_app.capture.reconnect import Backoff, LiveCamera
 from intoer_app.errors import CameraLibraryMissing
 
@@ -122,8 +122,7 @@ class RealSenseCamera(LiveCamera):
         return True
 
     def _without_imu(self, why: str) -> None:
-        log.warning("%s: starting without the IMU (%s); standing is judged from the view",
-                    self.name, why)
+        warn_without_imu(self.name, why)
         self.want_imu = False
 
     def _grab(self) -> Frame | None:

@@ -236,18 +236,6 @@ class PolicySettings:
     # long as it lasts (``gnss_gate = false`` turns it off).
     # ``gnss_near_s`` 10 s of route: the matched place may be a few frames off (the
     # matcher's wrong answers lie within 5 frames of the truth on the pace walks).
-    # While tracking, a walker the camera's IMU says is standing (``MatchResult.standing``)
-    # has neither left the route nor moved along it, so for up to this long a frame that
-    # speaks against the track (a bus passing in front of the camera, people crossing)
-    # is neutral (and "where am I?" does not reckon the walker on past where they
-    # stopped). A walker who moves on is counted again at once. Without an IMU verdict nothing changes.
-    # Value: 120 s, chosen before any use: longer than most waits at a signalled
-    # crossing (a pedestrian cycle is 60-120 s), and a bound because an IMU that takes a
-    # smooth ride (a wheelchair, a tram) for standing would otherwise keep "off route"
-    # from being said at all; 0 = off. Not measured on walks: no dataset here records an
-    # IMU (tests/test_imu_standing.py, a real stop with the view blocked).
-    imu_hold_s: float = setting(120.0, "while the IMU says the walker stands, frames against the track are "
-                                "neutral for up to this many seconds (0 = off)", **_SECONDS)
     gnss_gate: bool = setting(True, "a GNSS fix far from the route's recorded fixes takes the position away")
     gnss_error_m: float = setting(5.0, "gnss_gate: one-sigma horizontal error per unit of HDOP, metres",
                                   lo=0, lo_open=True, hi=1000)
@@ -256,6 +244,19 @@ class PolicySettings:
     gnss_floor_m: float = setting(30.0, "gnss_gate: the least allowance, metres", lo=0, hi=10_000)
     gnss_near_s: float = setting(10.0, "gnss_gate: route seconds either side of the matched place whose "
                                  "fixes count as there", lo=0, hi=3600)
+    # While tracking, a walker the camera's IMU says is standing (``MatchResult.standing``)
+    # has neither left the route nor moved along it, so for up to this long a frame that
+    # speaks against the track (a bus passing in front of the camera, people crossing)
+    # is neutral (and "where am I?" does not reckon the walker on past where they
+    # stopped). A walker who moves on is counted again at once. Without an IMU verdict
+    # nothing changes.
+    # Value: 120 s, chosen before any use: longer than most waits at a signalled
+    # crossing (a pedestrian cycle is 60-120 s), and a bound because an IMU that takes a
+    # smooth ride (a wheelchair, a tram) for standing would otherwise keep "off route"
+    # from being said at all; 0 = off. Not measured on walks: no dataset here records an
+    # IMU (tests/test_imu_standing.py, a real stop with the view blocked).
+    imu_hold_s: float = setting(120.0, "while the IMU says the walker stands, frames against the track are "
+                                "neutral for up to this many seconds (0 = off)", **_SECONDS)
 
     def __post_init__(self) -> None:
         check_fields(self, "[policy]")
@@ -466,7 +467,7 @@ class CuePolicy:
                 parts.append(f"about {_metres(self.route.length_m)}")
             if self.route.landmarks:
                 k = len(self.route.landmarks)
-                parts.append(f"{k} landmark{'s' if k != 1 else ''}")
+                parts.append(_count(k, "landmark"))
             text += " " + ", ".join(parts) + "."
         return self._emit([Cue(CueKind.STARTED, text, Priority.HIGH, time=t)])
 
@@ -900,7 +901,7 @@ class CuePolicy:
         else:
             left = len(self.route.landmarks) - len(self._m.passed)
             if left:
-                text += f" {left} landmark{'s' if left != 1 else ''} to go."
+                text += f" {_count(left, 'landmark')} to go."
         return text
 
     def _position_words(self, pos: int) -> str:
@@ -1009,13 +1010,17 @@ def _round_s(secs: float) -> str:
     if secs < 60:
         return f"{max(5, int(5 * round(secs / 5)))} seconds"
     minutes = int(round(secs / 60))
-    return f"{minutes} minute{'s' if minutes != 1 else ''}"
+    return _count(minutes, "minute")
 
 
 def _metres(d: float) -> str:
     """A distance as it is said: "1 metre", "7 metres", "25 metres" (``_round_m``)."""
-    m = _round_m(d)
-    return f"{m} metre" if m == 1 else f"{m} metres"
+    return _count(_round_m(d), "metre")
+
+
+def _count(n: int, noun: str) -> str:
+    """A count as it is said: "1 landmark", "2 landmarks"."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def _round_m(d: float) -> int:
