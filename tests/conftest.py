@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 DATASETS = REPO.parent / "shared" / "datasets"
+
+
+def checkout_env(**extra: str) -> dict[str, str]:
+    """This process's environment with this checkout first on ``PYTHONPATH``, and ``extra``.
+
+    A CLI test runs ``python -m intoer_app.cli`` in a subprocess; without this it would
+    run whatever copy the venv has installed (another worktree's, sharing the venv)."""
+    path = os.pathsep.join([str(REPO), *filter(None, [os.environ.get("PYTHONPATH")])])
+    return {**os.environ, "PYTHONPATH": path, **extra}
 
 
 def dataset(*parts: str) -> Path:

@@ -27,13 +27,12 @@ then says "Off route." within ``off_route_frames`` frames and no place after it.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 
 import pytest
 
-from conftest import REPO, dataset, first_frames
+from conftest import checkout_env, dataset, first_frames
 from gnss_pty import FixStream, Receiver, gga
 from intoer_app.capture.session import load_session
 from intoer_app.nav.policy import PolicySettings
@@ -53,10 +52,8 @@ PLACE = {"landmark_ahead", "landmark_reached", "progress", "arrived", "back_on_r
 
 def intoer(*args: str) -> subprocess.CompletedProcess:
     """The CLI in a subprocess running this checkout's code (not an installed copy)."""
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(REPO), *filter(None, [os.environ.get("PYTHONPATH")])]))
     return subprocess.run([sys.executable, "-m", "intoer_app.cli", *map(str, args)],
-                          capture_output=True, text=True, timeout=180, env=env)
+                          capture_output=True, text=True, timeout=180, env=checkout_env())
 
 
 def at(fix, lat: float, lon: float) -> bool:

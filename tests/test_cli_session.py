@@ -6,12 +6,12 @@ import json
 import subprocess
 import sys
 
-from conftest import dataset
+from conftest import checkout_env, dataset
 
 
 def intoer(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "intoer_app.cli", *args], capture_output=True,
-                          text=True, timeout=600)
+                          text=True, timeout=600, env=checkout_env())
 
 
 def test_navigate_session_replays_identically(tmp_path):

@@ -6,18 +6,15 @@ committed before it is kept, and `intoer route finish` makes it navigable."""
 
 from __future__ import annotations
 
-import os
 import resource
 import signal
 import sqlite3
 import subprocess
 import sys
-from pathlib import Path
 
-from conftest import dataset
+from conftest import REPO, checkout_env, dataset
 from intoer_app.route.store import load_route
 
-REPO = Path(__file__).resolve().parents[1]
 LIMIT = 300_000  # bytes a file may grow to: room for a few dozen frames of 8192-byte codes
 
 
@@ -27,7 +24,7 @@ def _fill_at_limit() -> None:  # in the child, before it runs the CLI
 
 
 def intoer(*args: str, limited: bool = False) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONDONTWRITEBYTECODE": "1"}
+    env = checkout_env(PYTHONDONTWRITEBYTECODE="1")
     return subprocess.run([sys.executable, "-m", "intoer_app.cli", *args], capture_output=True,
                           text=True, env=env, cwd=REPO, timeout=300,
                           preexec_fn=_fill_at_limit if limited else None)

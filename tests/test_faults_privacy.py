@@ -241,10 +241,10 @@ def sandboxed_walk(out: Path) -> dict:
 @pytest.mark.skipif(shutil.which("systemd-analyze") is None or not ctypes.util.find_library("seccomp"),
                     reason="systemd-analyze or libseccomp not installed")
 def test_pipeline_runs_under_the_units_seccomp_filters(tmp_path):
-    from tests.conftest import dataset
+    from tests.conftest import checkout_env, dataset
     dataset("gardens_point_walking")
     proc = subprocess.run([sys.executable, __file__, str(tmp_path)], capture_output=True,
-                          text=True, timeout=300, cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)})
+                          text=True, timeout=300, cwd=REPO, env=checkout_env())
     assert proc.returncode == 0, (proc.returncode, proc.stderr[-3000:])
     result = json.loads(proc.stdout.strip().splitlines()[-1])
     assert result["wx_mmap_refused"] and result["privileged_refused"]  # filters in place

@@ -74,11 +74,32 @@ def test_oak_frames_carry_the_accelerometer_summary():
     assert all(f.motion is None for f in quiet)
 
 
-def test_an_oak_whose_imu_fails_streams_without_it(caplog):
-    frames, dai = _frames("fail")
+@pytest.mark.parametrize("mode", ["fail", "xlink"])
+def test_an_oak_whose_imu_fails_streams_without_it(mode, caplog):
+    """"xlink": the IMU's refusal reads like a lost link, but colour alone starts, so
+    the link is there and the camera streams."""
+    frames, dai = _frames(mode)
     assert len(frames) == 15 and all(f.image is not None and f.motion is None for f in frames)
     assert dai.imu_nodes == 1 and dai.connects == 1
-    assert "starting without the IMU" in caplog.text
+    assert caplog.text.count("starting without the IMU") == 1
+
+
+def test_an_oak_that_is_gone_is_not_taken_for_one_without_an_imu(caplog):
+    """The link lost: the start with the IMU fails, and so does colour alone. That is a
+    lost camera, not a missing IMU: the reconnect tries both again, and the IMU is back
+    with the camera, without a warning."""
+    dai = FakeDai(imu="walk", scripts=[["ok", "xlink"]])
+    cam = OakCamera(width=64, height=48, fps=10, dai_module=dai,
+                    backoff=Backoff(initial_s=0.001, max_s=0.002))
+    cam.open()
+    first = cam.read()
+    dai.start_failures = 2  # the next connection attempt: both starts refused
+    after = [cam.read() for _ in range(12)]
+    cam.close()
+    assert first.motion is not None and cam.reconnects == 1
+    assert dai.imu_nodes == 3  # the first start, the refused one, and the reconnect
+    assert after[-1].motion is not None and after[-1].motion.accel_std > P.still_accel_std
+    assert "starting without the IMU" not in caplog.text
 
 
 def _rs_frames(mode: str, n: int = 15, bare: bool = False, **kw) -> tuple[list[Frame], FakeRs]:

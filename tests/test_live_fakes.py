@@ -50,8 +50,11 @@ class FakeDai:
         self.clock = 100.0
         self.available = list(devices)
         # the IMU: "none" (a node that never reports), "walk" (steps: |a| swings 2 m/s^2 at
-        # 2 Hz), "stand" (sensor noise only), "fail" (start() refuses a pipeline with it)
+        # 2 Hz), "stand" (sensor noise only), "fail" (start() refuses a pipeline with it),
+        # "xlink" (the same refusal, worded like a lost link); ``start_failures``: starts
+        # refused for a lost link, IMU or not
         self.imu = imu
+        self.start_failures = 0
         self.imu_nodes = 0
         fake = self
         self.XLinkError = FakeXLinkError
@@ -136,8 +139,13 @@ class FakeDai:
                 return node_cls(self)
 
             def start(self):
+                if fake.start_failures > 0:
+                    fake.start_failures -= 1
+                    raise RuntimeError("Couldn't read data from stream: '__x_0_1' (X_LINK_ERROR)")
                 if fake.imu == "fail" and self.has_imu:
                     raise RuntimeError("IMU not available on this device")
+                if fake.imu == "xlink" and self.has_imu:
+                    raise RuntimeError("Couldn't write data to stream: '__imu' (X_LINK_ERROR)")
                 fake.connects += 1
 
             def stop(self):

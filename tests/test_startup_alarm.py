@@ -9,7 +9,6 @@ have played), route files on disk.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
 import sys
@@ -18,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from conftest import REPO, checkout_env
 from intoer_app.errors import CaptureError, ConfigError, ModelError, RouteFileError
 from intoer_app.speak.alarm import (STATE_FILE, AlarmState, Backoff, FailureSpeaker, decide,
                                     failure_sentence)
@@ -26,13 +26,12 @@ from intoer_app.speak.settings import AudioSettings
 from intoer_app.speak.sinks import read_timeline
 from intoer_app.speak.wavio import read_wav
 
-REPO = Path(__file__).resolve().parents[1]
 needs_espeak = pytest.mark.skipif(shutil.which("espeak-ng") is None, reason="needs espeak-ng")
 
 
 def intoer(*args: str, env: dict | None = None,
            timeout: float = 300) -> subprocess.CompletedProcess:
-    full = {**os.environ, "PYTHONPATH": str(REPO)}
+    full = checkout_env()
     full.pop("INVOCATION_ID", None)  # a test run under systemd must not back off by itself
     full.update(env or {})
     return subprocess.run([sys.executable, "-m", "intoer_app.cli", *args], capture_output=True,

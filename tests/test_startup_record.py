@@ -8,7 +8,6 @@ recorded rate; real SIGKILL; route files read back with SQLite.
 from __future__ import annotations
 
 import json
-import os
 import signal
 import sqlite3
 import subprocess
@@ -19,16 +18,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import dataset
+from conftest import REPO, checkout_env, dataset
 from intoer_app.route.recovery import unfinished_frames
 from intoer_app.route.store import RouteWriter, route_summary
 
-REPO = Path(__file__).resolve().parents[1]
 FPS = 10.0
 
 
 def start_record(camera: str, out: Path, *extra: str) -> subprocess.Popen:
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    env = checkout_env()
     return subprocess.Popen([sys.executable, "-m", "intoer_app.cli", "record", "--camera", camera,
                              "--out", str(out), *extra], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, cwd=REPO)

@@ -7,7 +7,8 @@ the colour size, so ``Frame.depth`` pixels correspond to ``Frame.image`` pixels.
 ``imu=True`` (the default) an ``IMU`` node streams the accelerometer at ``IMU_HZ``, and
 each frame carries the last second's summary (``Frame.motion``, ``capture/motion.py``):
 it tells a walker standing at a crossing from one walking over featureless ground. A
-device without an IMU (or whose IMU fails to start) streams without it, once warned.
+device without an IMU (or whose IMU fails to start, whatever the error says, as long as
+colour alone starts) streams without it, once warned.
 
 The SDK module is injectable (``dai_module=``) so the link-loss handling is tested
 against a fake of the calls used here; on the device it is ``import depthai``.
@@ -100,21 +101,35 @@ class OakCamera(LiveCamera):
             self._imu_q = self._imu_queue(pipeline) if self.want_imu else None
             pipeline.start()
         except Exception as exc:
-            if not self.want_imu or self._is_link_error(exc):
+            if not self.want_imu:
                 raise
-            warn_without_imu(self.name, exc)
-            self.want_imu = False
-            try:
-                self._disconnect()  # the pipeline that did not start
-            except Exception as stop_exc:  # noqa: BLE001 - it is being dropped either way
-                log.debug("%s: closing the failed pipeline: %s", self.name, stop_exc)
-            self._connect()
+            self._colour_alone(exc)
             return
         self._motion = MotionWindow()
         self._last_depth = None
         log.info("%s: streaming %dx%d @ %.1f fps%s%s", self.name, self.width, self.height,
                  self.fps, " + aligned depth" if self.want_depth else "",
                  f" + IMU at {IMU_HZ} Hz" if self._imu_q is not None else "")
+
+    def _colour_alone(self, imu_error: Exception) -> None:
+        """Start again without the IMU node after a start with it failed.
+
+        The IMU is a help, the camera is the product. A start with the IMU may fail with
+        an error that reads like a lost link (a device whose IMU firmware does not answer
+        on a weak USB link), so the error's text decides nothing: colour alone is tried.
+        If that fails too, the link is lost: raised, and the next connection tries the
+        IMU again (as ``capture/realsense.py`` does)."""
+        try:
+            self._disconnect()  # the pipeline that did not start
+        except Exception as stop_exc:  # noqa: BLE001 - it is being dropped either way
+            log.debug("%s: closing the failed pipeline: %s", self.name, stop_exc)
+        self.want_imu = False
+        try:
+            self._connect()
+        except Exception:
+            self.want_imu = True
+            raise
+        warn_without_imu(self.name, imu_error)
 
     def _imu_queue(self, pipeline):
         """The accelerometer's queue (raw readings, m/s^2; batches of 5, so a frame at 10
