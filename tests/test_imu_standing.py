@@ -84,24 +84,6 @@ def test_an_oak_whose_imu_fails_streams_without_it(mode, caplog):
     assert caplog.text.count("starting without the IMU") == 1
 
 
-def test_an_oak_that_is_gone_is_not_taken_for_one_without_an_imu(caplog):
-    """The link lost: the start with the IMU fails, and so does colour alone. That is a
-    lost camera, not a missing IMU: the reconnect tries both again, and the IMU is back
-    with the camera, without a warning."""
-    dai = FakeDai(imu="walk", scripts=[["ok", "xlink"]])
-    cam = OakCamera(width=64, height=48, fps=10, dai_module=dai,
-                    backoff=Backoff(initial_s=0.001, max_s=0.002))
-    cam.open()
-    first = cam.read()
-    dai.start_failures = 2  # the next connection attempt: both starts refused
-    after = [cam.read() for _ in range(12)]
-    cam.close()
-    assert first.motion is not None and cam.reconnects == 1
-    assert dai.imu_nodes == 3  # the first start, the refused one, and the reconnect
-    assert after[-1].motion is not None and after[-1].motion.accel_std > P.still_accel_std
-    assert "starting without the IMU" not in caplog.text
-
-
 def _rs_frames(mode: str, n: int = 15, bare: bool = False, **kw) -> tuple[list[Frame], FakeRs]:
     rs = FakeRs(imu=mode)
     rs.bare_colour = bare
@@ -262,18 +244,28 @@ def test_a_standing_walker_whose_view_is_blocked_is_not_told_off_route():
     assert [k for _, k, _ in held].count(CueKind.LANDMARK_REACHED) == 1, held
 
 
-def test_a_realsense_that_is_gone_is_not_taken_for_one_without_an_imu(caplog):
-    """The link lost: the start with the accelerometer fails, and so does colour alone.
-    That is a lost camera, not a missing IMU: the reconnect tries both again, and the
-    IMU is back with the camera, without a warning."""
-    rs = FakeRs(imu="walk", scripts=[["ok", "timeout"]])
-    cam = RealSenseCamera(width=64, height=48, fps=10, rs_module=rs,
-                          backoff=Backoff(initial_s=0.001, max_s=0.002))
+@pytest.mark.parametrize("backend", ["oak", "realsense"])
+def test_a_camera_that_is_gone_is_not_taken_for_one_without_an_imu(backend, caplog):
+    """The link lost: the start with the IMU fails, and so does colour alone. That is a
+    lost camera, not a missing IMU: the reconnect tries both again, and the IMU is back
+    with the camera, without a warning."""
+    backoff = Backoff(initial_s=0.001, max_s=0.002)
+    if backend == "oak":
+        fake = FakeDai(imu="walk", scripts=[["ok", "xlink"]])
+        cam = OakCamera(width=64, height=48, fps=10, dai_module=fake, backoff=backoff)
+    else:
+        fake = FakeRs(imu="walk", scripts=[["ok", "timeout"]])
+        cam = RealSenseCamera(width=64, height=48, fps=10, rs_module=fake, backoff=backoff)
     cam.open()
     first = cam.read()
-    rs.connect_failures = 2  # the next connection attempt: both starts refused
+    if backend == "oak":
+        fake.start_failures = 2  # the next connection attempt: both starts refused
+    else:
+        fake.connect_failures = 2
     after = [cam.read() for _ in range(12)]
     cam.close()
     assert first.motion is not None and cam.reconnects == 1
     assert after[-1].motion is not None and after[-1].motion.accel_std > P.still_accel_std
     assert "starting without the IMU" not in caplog.text
+    if backend == "oak":
+        assert fake.imu_nodes == 3  # the first start, the refused one, and the reconnect
