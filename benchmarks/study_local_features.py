@@ -38,11 +38,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from study_common import GP  # noqa: E402
+from study_common import GP, app_codes  # noqa: E402
 
 from intoer_app.capture.replay import list_images, read_image  # noqa: E402
 from intoer_app.embed.embedder import Embedder  # noqa: E402
-from intoer_app.evaluation.descriptors import folder_rows  # noqa: E402
 from intoer_app.match.similarity import l2_normalize, route_stats, standardize  # noqa: E402
 
 WIDTH = 320  # px the keypoints are found at (the frames are 960x540)
@@ -51,9 +50,10 @@ TOL = 2
 CUT = range(80, 120)  # detour_a: 40-60 % of the 200-frame span
 
 
-def unit_rows(emb: Embedder, folder) -> np.ndarray:
-    """The shipped codes of a folder, standardized on the traverse and unit length."""
-    codes = emb.decode(folder_rows(folder, emb.manifest_sha256, emb.embed, label=folder.name).rows)
+def unit_rows(emb: Embedder, set_name: str) -> np.ndarray:
+    """The shipped codes of a traverse, standardized on its whole mean and unit length (a
+    live walk has only running statistics: this is a study of the descriptor, not a walk)."""
+    codes = emb.decode(app_codes(set_name, emb)[0])
     mean, std = route_stats(codes)
     return l2_normalize(standardize(codes, mean, std))
 
@@ -91,7 +91,7 @@ class Verifier:
 
 
 def frames_study(emb: Embedder) -> None:
-    zl, zr = unit_rows(emb, GP / "day_left"), unit_rows(emb, GP / "day_right")
+    zl, zr = unit_rows(emb, "gp_day_left"), unit_rows(emb, "gp_day_right")
     walk = range(REACH, len(zr) - REACH)
     print(f"Gardens Point day, {len(walk)} walk frames; best of route frames j-{REACH}..j+{REACH} "
           f"within ±{TOL} of the truth:")
@@ -110,7 +110,7 @@ def frames_study(emb: Embedder) -> None:
         print(f"  {kind} inliers: {sum(abs(int(np.argmax(inl[j])) - REACH) <= TOL for j in walk)}; "
               f"cosine + lambda x inliers: " + ", ".join(f"{lam} {n}" for lam, n in best.items())
               + f"  ({t_feat:.1f} ms a frame for keypoints, {t_pair:.1f} ms a pair, this machine)")
-        on = np.array([max(v.inliers(fr[j], fl[i]) for i in range(j - TOL, j + TOL + 1)) for j in walk])
+        on = np.array([inl[j][REACH - TOL:REACH + TOL + 1].max() for j in walk])
         off = np.array([max(v.inliers(fr[j], fl[i]) for i in range(j + 40 - TOL, j + 40 + TOL + 1))
                         for j in CUT])
         print(f"    most inliers with the 5 route frames around: on the route median {np.median(on):.0f} "
@@ -130,7 +130,7 @@ class _Verification:
 
     def __init__(self, verifier: Verifier, beta: float, min_inliers: int) -> None:
         self.v, self.beta, self.min_inliers = verifier, beta, min_inliers
-        self.n_route, self.route, self.frame, self.last = 0, [], None, None
+        self.start(0)
 
     def start(self, n_route: int) -> None:
         self.n_route, self.route, self.frame, self.last = n_route, [], None, None
